@@ -1,0 +1,74 @@
+"""The `mrvalve` command line: parse arguments, call the API, print. No physics here."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from .config import load_design
+from .errors import MrvalveError
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__)
+
+
+@app.callback()
+def _main() -> None:
+    """Design tools for the magnetics of magneto-rheological valves."""
+
+
+def _parse_currents(items: list[str]) -> dict[str, float]:
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        try:
+            if not sep or not name:
+                raise ValueError
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise MrvalveError(f"--current {item!r}: expected COIL=AMPS, e.g. --current small=0.6") from None
+    return out
+
+
+def _fail(exc: MrvalveError) -> None:
+    typer.echo(f"error: {exc}", err=True)
+    raise typer.Exit(code=2)
+
+
+@app.command()
+def solve(
+    config: Annotated[Path, typer.Argument(help="valve config (YAML, lengths in mm)")],
+    current: Annotated[
+        list[str] | None, typer.Option("--current", "-c", help="COIL=AMPS, overrides the config; repeatable")
+    ] = None,
+    backend: Annotated[str, typer.Option(help="field solver: fd (built-in)")] = "fd",
+    as_json: Annotated[bool, typer.Option("--json", help="print one JSON object instead of text")] = False,
+    plot: Annotated[Path | None, typer.Option(help="write the |B| field map with flux lines (PNG)")] = None,
+) -> None:
+    """Solve the valve's nonlinear axisymmetric magnetostatics and report gap field, coils and saturation."""
+    from .plots import field_map
+    from .report import summary, summary_text
+    from .solve import solve_design
+
+    try:
+        design = load_design(config)
+        solution = solve_design(design, _parse_currents(current or []), backend)
+    except MrvalveError as exc:
+        _fail(exc)
+    data = summary(design.geometry, solution)
+    if as_json:
+        json.dump(data, sys.stdout)
+        sys.stdout.write("\n")
+    else:
+        typer.echo(summary_text(data))
+    if plot is not None:
+        field_map(design.geometry, solution, plot)
+        if not as_json:
+            typer.echo(f"field map written to {plot}")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    app()

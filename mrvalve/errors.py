@@ -1,0 +1,22 @@
+"""User-facing errors: one clear sentence naming the file, key and line."""
+
+from __future__ import annotations
+
+
+class MrvalveError(Exception):
+    """A mistake in the user's input; the CLI prints it without a traceback."""
+
+
+class ConfigError(MrvalveError):
+    """A config value that is missing, malformed or physically impossible.
+
+    `key` is the dotted key path (e.g. ``coils[1].wire.diameter_mm``); `where`
+    is ``file:line`` when the key's position in the YAML file is known.
+    """
+
+    def __init__(self, key: str, message: str, where: str | None = None):
+        self.key = key
+        self.message = message
+        self.where = where
+        prefix = f"{where}: " if where else ""
+        super().__init__(f"{prefix}{key}: {message}")

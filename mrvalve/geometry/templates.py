@@ -1,0 +1,221 @@
+"""Parametric valve templates: named parameters (mm in the config) → regions.
+
+Each template takes its validated parameters in metres and the coils'
+winding needs, and returns regions, the windings of every coil and the gap
+probe. Sweeps and the optimiser vary the parameters by name.
+
+Templates
+---------
+``annular_housing_coil``
+    The thesis topology: a steel inner core, the annular fluid gap, two steel
+    poles separated by a non-magnetic spacer, a coil window behind the spacer
+    closed by a steel housing. Flux runs up the core, across the gap at the
+    upper pole, out through the housing and back across the gap at the lower
+    pole. Coils are stacked radially (first coil innermost) or axially.
+``annular_core_coil``
+    The usual MR-damper piston: coils wound in grooves of the core, steel
+    poles between and beside the grooves, a steel housing outside the gap;
+    neighbouring stages have opposite polarity.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from shapely.geometry import box
+
+from ..errors import ConfigError
+from .model import Probe, Region, Winding
+
+
+@dataclass(frozen=True)
+class CoilNeed:
+    """What a template must know of a coil to place it: turns or 'fill the space'."""
+
+    name: str
+    turns: int | None  # None: as many turns as fit
+    area_per_turn: float  # m², insulated wire cross-section / fill factor
+    key: str  # config key path, for errors
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """A template parameter: config name, default (mm, None = required), bounds rule."""
+
+    name: str
+    default: float | None
+    rule: str = "positive"  # positive | nonnegative
+    doc: str = ""
+
+
+@dataclass(frozen=True)
+class Template:
+    name: str
+    parameters: tuple[Parameter, ...]
+    materials: dict[str, str]  # part → default material
+    build: Callable[..., Built]
+
+
+@dataclass(frozen=True)
+class Built:
+    regions: list[Region]
+    windings: dict[str, tuple[Winding, ...]]
+    probe: Probe
+
+
+def _rect(name: str, material: str, r0: float, r1: float, z0: float, z1: float) -> Region:
+    return Region(name, material, box(r0, z0, r1, z1))
+
+
+def _split(needs: Sequence[CoilNeed], span: float, across: float, where: str) -> list[tuple[float, float]]:
+    """Divide a window into one band per coil: (start, size) along `span` (m).
+
+    Each coil with a turn count gets the band its turns need; a coil with
+    ``turns: max`` takes what is left. Raises when the turns do not fit.
+    """
+    sizes: list[float | None] = []
+    for need in needs:
+        sizes.append(None if need.turns is None else need.turns * need.area_per_turn / across)
+    fixed = sum(s for s in sizes if s is not None)
+    n_max = sizes.count(None)
+    if fixed > span * (1 + 1e-9):
+        detail = ", ".join(
+            f"{n.name}: {n.turns} turns need {n.turns * n.area_per_turn * 1e6:.1f} mm²"
+            for n in needs
+            if n.turns is not None
+        )
+        raise ConfigError(
+            needs[0].key.rsplit("[", 1)[0],
+            f"the coils do not fit their window ({detail}; the {where} gives "
+            f"{span * across * 1e6:.1f} mm² at the configured fill)",
+        )
+    share = (span - fixed) / n_max if n_max else 0.0
+    if n_max and share <= 0:
+        raise ConfigError(needs[0].key.rsplit("[", 1)[0], f"no room left in the {where} for 'turns: max'")
+    bands, start = [], 0.0
+    for size in sizes:
+        size = share if size is None else size
+        bands.append((start, size))
+        start += size
+    return bands
+
+
+def _turns(need: CoilNeed, area: float) -> int:
+    if need.turns is not None:
+        return need.turns
+    turns = int(area / need.area_per_turn * (1 + 1e-9))
+    if turns < 1:
+        raise ConfigError(need.key, "turns: max leaves room for no turn of this wire")
+    return turns
+
+
+def _housing_coil(p: dict[str, float], mat: dict[str, str], needs: Sequence[CoilNeed], stack: str) -> Built:
+    rc, g = p["core_radius"], p["gap"]
+    lp, ls = p["pole_length"], p["spacer_length"]
+    ts, dw, th = p["spacer_thickness"], p["window_depth"], p["housing_thickness"]
+    over = p["core_overhang"]
+    bore = rc + g
+    r_win = bore + ts
+    r_out = r_win + dw + th
+    half = ls / 2 + lp
+    regions = [
+        _rect("core", mat["core"], 0.0, rc, -half - over, half + over),
+        _rect("gap", mat["fluid"], rc, bore, -half - over, half + over),
+        _rect("pole_lower", mat["poles"], bore, r_out, -half, -ls / 2),
+        _rect("pole_upper", mat["poles"], bore, r_out, ls / 2, half),
+        _rect("spacer", mat["spacer"], bore, r_win, -ls / 2, ls / 2),
+        _rect("housing", mat["housing"], r_win + dw, r_out, -ls / 2, ls / 2),
+    ]
+    windings: dict[str, tuple[Winding, ...]] = {}
+    if needs:
+        if stack == "radial":
+            for need, (start, depth) in zip(needs, _split(needs, dw, ls, "coil window"), strict=True):
+                a, b = r_win + start, r_win + start + depth
+                regions.append(_rect(f"coil_{need.name}", mat["coil"], a, b, -ls / 2, ls / 2))
+                windings[need.name] = (Winding(f"coil_{need.name}", _turns(need, (b - a) * ls)),)
+        else:
+            for need, (start, height) in zip(needs, _split(needs, ls, dw, "coil window"), strict=True):
+                z0 = -ls / 2 + start
+                regions.append(_rect(f"coil_{need.name}", mat["coil"], r_win, r_win + dw, z0, z0 + height))
+                windings[need.name] = (Winding(f"coil_{need.name}", _turns(need, dw * height)),)
+    probe = Probe("gap", rc + g / 2, -half - over, rc + g / 2, half + over)
+    return Built(regions, windings, probe)
+
+
+def _core_coil(p: dict[str, float], mat: dict[str, str], needs: Sequence[CoilNeed], stack: str) -> Built:
+    rc, g = p["core_radius"], p["gap"]
+    lp, wg, dg, th = p["pole_length"], p["groove_width"], p["groove_depth"], p["housing_thickness"]
+    n = int(p["stages"])
+    if dg >= rc:
+        raise ConfigError(
+            "geometry.groove_depth",
+            f"the groove ({dg * 1e3:g} mm deep) cuts through the core axis (core_radius {rc * 1e3:g} mm): "
+            "groove and axis collide",
+        )
+    length = n * wg + (n + 1) * lp
+    z0 = -length / 2
+    bore = rc + g
+    regions = [
+        _rect("core", mat["core"], 0.0, rc, z0, -z0),
+        _rect("gap", mat["fluid"], rc, bore, z0, -z0),
+        _rect("housing", mat["housing"], bore, bore + th, z0, -z0),
+    ]
+    if needs and len(needs) not in (1, n):
+        raise ConfigError(
+            "coils", f"annular_core_coil with {n} stages takes 1 coil (wound in every groove) or {n}"
+        )
+    windings: dict[str, list[Winding]] = {need.name: [] for need in needs}
+    for k in range(n):
+        zs = z0 + lp + k * (wg + lp)
+        name = f"groove_{k + 1}"
+        regions.append(_rect(name, mat["coil"], rc - dg, rc, zs, zs + wg))
+        if needs:
+            need = needs[0] if len(needs) == 1 else needs[k]
+            windings[need.name].append(Winding(name, _turns(need, _fit_check(need, dg * wg)), (-1) ** k))
+    probe = Probe("gap", rc + g / 2, z0, rc + g / 2, -z0)
+    return Built(regions, {k: tuple(v) for k, v in windings.items()}, probe)
+
+
+def _fit_check(need: CoilNeed, area: float) -> float:
+    if need.turns is not None and need.turns * need.area_per_turn > area * (1 + 1e-9):
+        raise ConfigError(
+            f"{need.key}.turns",
+            f"{need.turns} turns need {need.turns * need.area_per_turn * 1e6:.1f} mm² at the configured "
+            f"fill, the groove gives {area * 1e6:.1f} mm²: the coil does not fit its window",
+        )
+    return area
+
+
+TEMPLATES: dict[str, Template] = {
+    "annular_housing_coil": Template(
+        "annular_housing_coil",
+        (
+            Parameter("core_radius", None, doc="radius of the steel inner core"),
+            Parameter("gap", None, doc="radial width of the fluid gap"),
+            Parameter("pole_length", None, doc="axial length of each steel pole (active length)"),
+            Parameter("spacer_length", None, doc="axial length of the non-magnetic spacer = window height"),
+            Parameter("spacer_thickness", 1.5, doc="radial wall of the spacer between gap and coils"),
+            Parameter("window_depth", None, doc="radial depth of the coil window"),
+            Parameter("housing_thickness", None, doc="radial wall of the steel housing"),
+            Parameter("core_overhang", 0.0, "nonnegative", "core and gap beyond each pole"),
+        ),
+        {"core": "en3a", "poles": "en3a", "housing": "en3a", "spacer": "aluminium",
+         "fluid": "mrf_132dg", "coil": "copper"},
+        _housing_coil,
+    ),
+    "annular_core_coil": Template(
+        "annular_core_coil",
+        (
+            Parameter("core_radius", None, doc="outer radius of the core (piston)"),
+            Parameter("gap", None, doc="radial width of the fluid gap"),
+            Parameter("pole_length", None, doc="axial length of each pole"),
+            Parameter("groove_width", None, doc="axial width of each coil groove"),
+            Parameter("groove_depth", None, doc="radial depth of each groove"),
+            Parameter("housing_thickness", None, doc="radial wall of the steel housing (cylinder)"),
+            Parameter("stages", 1, doc="number of coil grooves (integer)"),
+        ),
+        {"core": "en3a", "housing": "en3a", "fluid": "mrf_132dg", "coil": "copper"},
+        _core_coil,
+    ),
+}

@@ -1,0 +1,103 @@
+"""Non-uniform tensor grids whose lines include every region edge.
+
+Each interval between consecutive break lines gets cells no larger than a
+target size; thin intervals (gaps) get at least `min_cells` cells; and the
+cell size grows geometrically (ratio `growth`) away from small cells so that
+neighbouring cells never differ by more than that ratio, inside or outside
+the device.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class GridSettings:
+    """Resolution of the built-in solver's grid (metres)."""
+
+    h_max: float = 0.8e-3  # largest cell inside the device
+    h_far: float = 6e-3  # largest cell in the air around it
+    min_cells: int = 4  # fewest cells across any interval, e.g. the gap
+    growth: float = 1.4  # largest ratio of neighbouring cell sizes
+
+    def refined(self, factor: float) -> GridSettings:
+        """Settings with every cell size divided by `factor` (cell counts × factor)."""
+        return GridSettings(
+            h_max=self.h_max / factor,
+            h_far=self.h_far / factor,
+            min_cells=int(round(self.min_cells * factor)),
+            growth=self.growth,
+        )
+
+
+@dataclass(frozen=True)
+class Grid:
+    """Node coordinates of a tensor grid in r (from the axis) and z (m)."""
+
+    r: np.ndarray
+    z: np.ndarray
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(nz, nr) node counts."""
+        return len(self.z), len(self.r)
+
+    @property
+    def cells(self) -> int:
+        return (len(self.r) - 1) * (len(self.z) - 1)
+
+    @property
+    def r_centres(self) -> np.ndarray:
+        return 0.5 * (self.r[1:] + self.r[:-1])
+
+    @property
+    def z_centres(self) -> np.ndarray:
+        return 0.5 * (self.z[1:] + self.z[:-1])
+
+
+def graded_axis(
+    breaks: np.ndarray, inner: tuple[float, float], settings: GridSettings
+) -> np.ndarray:
+    """Node coordinates along one axis containing every break (m).
+
+    `inner` is the (lo, hi) span of the device, where `h_max` applies;
+    beyond it cells may grow to `h_far`.
+    """
+    breaks = np.asarray(breaks, dtype=float)
+    widths = np.diff(breaks)
+    mids = 0.5 * (breaks[1:] + breaks[:-1])
+    inside = (mids >= inner[0]) & (mids <= inner[1])
+    h_cap = np.where(inside, settings.h_max, settings.h_far)
+    own = np.minimum(h_cap, widths / settings.min_cells)
+    slope = settings.growth - 1.0
+
+    def target(x: np.ndarray) -> np.ndarray:
+        # distance from x to each interval, then the smallest size it allows
+        d = np.maximum(0.0, np.maximum(breaks[:-1][None, :] - x[:, None], x[:, None] - breaks[1:][None, :]))
+        cap = np.where((x >= inner[0]) & (x <= inner[1]), settings.h_max, settings.h_far)
+        return np.minimum(np.min(own[None, :] + slope * d, axis=1), cap)
+
+    nodes = [breaks[:1]]
+    for a, b in zip(breaks[:-1], breaks[1:], strict=True):
+        x = np.linspace(a, b, 257)
+        density = 1.0 / target(x)
+        cum = np.concatenate([[0.0], np.cumsum(0.5 * (density[1:] + density[:-1]) * np.diff(x))])
+        n = max(1, int(np.ceil(cum[-1] - 1e-9)))
+        nodes.append(np.interp(np.linspace(0.0, cum[-1], n + 1)[1:], cum, x))
+        nodes[-1][-1] = b
+    return np.concatenate(nodes)
+
+
+def build_grid(
+    r_breaks: np.ndarray,
+    z_breaks: np.ndarray,
+    device: tuple[float, float, float],
+    settings: GridSettings,
+) -> Grid:
+    """Tensor grid through all breaks; `device` is (r_max, z_min, z_max) of the valve (m)."""
+    r = graded_axis(r_breaks, (0.0, device[0]), settings)
+    z = graded_axis(z_breaks, (device[1], device[2]), settings)
+    return Grid(r=r, z=z)

@@ -1,0 +1,427 @@
+"""Magnetic materials: B-H curves, reluctivity tables and the built-in library.
+
+SI units throughout: H in A/m, B in T, reluctivity nu = H/B in m/H, energy density
+in J/m^3, conductivity in S/m.
+
+Nonlinear curves
+----------------
+B(H) is a monotone piecewise-cubic Hermite curve through the given points, with the
+interior slopes of scipy's ``PchipInterpolator`` (Fritsch-Carlson/Butland).  Two end
+slopes are set by rule rather than by PCHIP's one-sided formula:
+
+* at H = 0 the slope is at least half the secant slope of the first segment (PCHIP's
+  formula can return 0 there, e.g. for the annealed ingot-iron curve, which would make
+  nu(0) infinite);
+* at the last point the slope is mu0, so the curve joins the straight extension
+  B = B_last + mu0 (H - H_last) with a continuous slope.
+
+Both choices keep the curve monotone (they stay inside the Fritsch-Carlson region).
+
+For the solver, nu = H/B is tabulated against b2 = |B|^2 on a few thousand knots
+(log-spaced in H from H_1/1000 to the last point, then along the extension up to
+|B| = 20 T) and treated as piecewise linear in b2, constant beyond the last knot.
+``reluctivity``, ``energy_density`` and ``h_of_b`` all derive from that one table, so
+d(energy_density)/d(b2) = nu/2 holds exactly and the Newton Jacobian built from
+d nu/d b2 is the exact derivative of the discrete model.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from importlib import resources
+from typing import Any
+
+import numpy as np
+import yaml
+from numpy.typing import ArrayLike
+from scipy.constants import mu_0
+from scipy.interpolate import CubicHermiteSpline, PchipInterpolator
+
+MU0: float = float(mu_0)
+"""Vacuum permeability in H/m: scipy.constants.mu_0, the exact CODATA 2018 value
+(1.25663706212e-6), not the pre-2019 defined 4e-7*pi (they differ by 5e-10 relative)."""
+
+KINDS: tuple[str, ...] = ("steel", "fluid", "nonmagnetic", "air")
+
+_B_TABLE_TOP = 20.0  # T, |B| reached by the last table knot
+_N_CURVE = 8000  # knots on the tabulated part of the curve
+_N_EXTENSION = 1000  # knots on the mu0-slope extension
+_SLOPE_RTOL = 1e-9  # tolerance of the "slope >= mu0" data check
+_CARLSON_H_MAX = 2.0e6  # A/m
+_CARLSON_N = 200
+
+_MAGNETIC_KEYS = ("bh", "mu_r", "carlson")
+_FLUID_KEYS = ("viscosity_pa_s", "density_kg_m3", "carrier_constant")
+_SPEC_KEYS = ("like", "kind", "conductivity", "source", *_MAGNETIC_KEYS, *_FLUID_KEYS)
+
+
+@dataclass(frozen=True)
+class _CurveTable:
+    """Precomputed data of one nonlinear curve (arrays are read-only)."""
+
+    spline: CubicHermiteSpline  # B(H) on [0, h_last]
+    h_last: float  # A/m
+    b_last: float  # T
+    b2: np.ndarray  # knots in T^2, b2[0] = 0
+    nu: np.ndarray  # m/H at the knots
+    slope: np.ndarray  # d nu/d b2 of the segment starting at each knot (0 after the last)
+    energy: np.ndarray  # J/m^3 at the knots
+
+
+@dataclass(frozen=True)
+class Material:
+    """A magnetic material: linear (``mu_r``) or nonlinear (``bh_points``).
+
+    ``bh_points`` are (H [A/m], B [T]) pairs starting at (0, 0) (prepended if absent);
+    ``extras`` holds further named numbers (fluid viscosity, density, Carlson phi...).
+    """
+
+    name: str
+    kind: str
+    conductivity: float
+    source: str
+    mu_r: float | None = None
+    bh_points: tuple[tuple[float, float], ...] | None = None
+    extras: tuple[tuple[str, float], ...] = ()
+    _table: _CurveTable | None = field(init=False, repr=False, compare=False, default=None)
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"kind: must be one of {', '.join(KINDS)} (got {self.kind!r})")
+        sigma = _number(self.conductivity, "conductivity")
+        if sigma < 0.0:
+            raise ValueError(f"conductivity: must be >= 0 S/m (got {sigma})")
+        object.__setattr__(self, "conductivity", sigma)
+        object.__setattr__(self, "extras", _normalise_extras(self.extras))
+        if (self.mu_r is None) == (self.bh_points is None):
+            raise ValueError("mu_r/bh: give exactly one of mu_r (linear) or bh points")
+        if self.mu_r is not None:
+            mu_r = _number(self.mu_r, "mu_r")
+            if mu_r <= 0.0:
+                raise ValueError(f"mu_r: must be positive (got {mu_r})")
+            object.__setattr__(self, "mu_r", mu_r)
+            return
+        points = _normalise_bh(self.bh_points)
+        object.__setattr__(self, "bh_points", points)
+        object.__setattr__(self, "_table", _build_table(points))
+
+    @property
+    def is_linear(self) -> bool:
+        """True for a constant-permeability material."""
+        return self.mu_r is not None
+
+    @property
+    def is_magnetic(self) -> bool:
+        """True for core steels (kind == "steel")."""
+        return self.kind == "steel"
+
+    def extra(self, key: str, default: float | None = None) -> float | None:
+        """Named extra number (e.g. "viscosity_pa_s", "phi"), or ``default``."""
+        return dict(self.extras).get(key, default)
+
+    @property
+    def nu_table(self) -> tuple[np.ndarray, np.ndarray]:
+        """Copies of the (b2 [T^2], nu [m/H]) knots; empty arrays for linear materials."""
+        if self._table is None:
+            return np.empty(0), np.empty(0)
+        return self._table.b2.copy(), self._table.nu.copy()
+
+    def b_of_h(self, h: ArrayLike) -> np.ndarray:
+        """B [T] from H [A/m] on the PCHIP curve (odd in H; slope mu0 past the last point)."""
+        h = np.asarray(h, dtype=float)
+        if self._table is None:
+            return np.asarray(MU0 * self.mu_r * h)
+        t = self._table
+        a = np.abs(h)
+        inside = t.spline(np.minimum(a, t.h_last))
+        b = np.where(a <= t.h_last, inside, t.b_last + MU0 * (a - t.h_last))
+        return np.asarray(np.sign(h) * b)
+
+    def h_of_b(self, b: ArrayLike) -> np.ndarray:
+        """H [A/m] from B [T] as used by the solver: h = nu(b^2) * b (odd in B)."""
+        b = np.asarray(b, dtype=float)
+        nu, _ = self.reluctivity(b * b)
+        return np.asarray(nu * b)
+
+    def reluctivity(self, b2: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """(nu [m/H], d nu/d b2 [m/(H T^2)]) at b2 = |B|^2 [T^2].
+
+        nu is piecewise linear in b2 between table knots; the derivative is the slope
+        of the segment containing b2 (the right-hand one at a knot), 0 past the last knot.
+        """
+        b2 = np.asarray(b2, dtype=float)
+        if self._table is None:
+            return np.full(b2.shape, self._nu_linear()), np.zeros(b2.shape)
+        t = self._table
+        x, k = self._locate(b2)
+        slope = t.slope[k]
+        return np.asarray(t.nu[k] + slope * (x - t.b2[k])), np.asarray(slope)
+
+    def energy_density(self, b2: ArrayLike) -> np.ndarray:
+        """Stored energy density [J/m^3], integral_0^B H dB = 0.5 integral_0^b2 nu dt.
+
+        Exact integral of the piecewise-linear nu(b2) of ``reluctivity``.
+        """
+        b2 = np.asarray(b2, dtype=float)
+        if self._table is None:
+            return np.asarray(0.5 * self._nu_linear() * np.maximum(b2, 0.0))
+        t = self._table
+        x, k = self._locate(b2)
+        dx = x - t.b2[k]
+        return np.asarray(t.energy[k] + 0.5 * dx * (t.nu[k] + 0.5 * t.slope[k] * dx))
+
+    def mu_r_secant(self, b: ArrayLike) -> np.ndarray:
+        """Secant relative permeability B/(mu0 H) at flux density b [T]."""
+        b = np.asarray(b, dtype=float)
+        nu, _ = self.reluctivity(b * b)
+        return np.asarray(1.0 / (MU0 * nu))
+
+    def mu_r_differential(self, b: ArrayLike) -> np.ndarray:
+        """Differential relative permeability (dB/dH)/mu0 at flux density b [T].
+
+        Slope of the smooth PCHIP curve at H = h_of_b(b) (1 past the last point).  The
+        solver's piecewise-linear table has the same slope only to within a few percent
+        (its derivative is piecewise), so Jacobians should use ``reluctivity`` instead.
+        """
+        b = np.asarray(b, dtype=float)
+        if self._table is None:
+            return np.full(b.shape, float(self.mu_r))
+        t = self._table
+        h = np.abs(self.h_of_b(b))
+        slope = np.where(h < t.h_last, t.spline(np.minimum(h, t.h_last), 1), MU0)
+        return np.asarray(slope / MU0)
+
+    def _nu_linear(self) -> float:
+        return 1.0 / (MU0 * self.mu_r)
+
+    def _locate(self, b2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Clip b2 at 0 and find the index of the table segment that holds it."""
+        x = np.maximum(b2, 0.0)
+        k = np.searchsorted(self._table.b2, x, side="right") - 1
+        return x, k
+
+
+def _number(value: Any, key: str) -> float:
+    """A finite float from a number or numeric string, else ValueError naming ``key``."""
+    if isinstance(value, bool) or value is None:
+        raise ValueError(f"{key}: expected a number (got {value!r})")
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{key}: expected a number (got {value!r})") from None
+    if not math.isfinite(x):
+        raise ValueError(f"{key}: must be finite (got {value!r})")
+    return x
+
+
+def _normalise_extras(extras: Any) -> tuple[tuple[str, float], ...]:
+    items = extras.items() if isinstance(extras, dict) else extras
+    return tuple(sorted((str(k), _number(v, str(k))) for k, v in items))
+
+
+def _normalise_bh(points: Any) -> tuple[tuple[float, float], ...]:
+    """Check a B-H point list and return it as float pairs starting at (0, 0).
+
+    Errors name the offending entry as given, e.g. "bh[3]: B must increase".
+    """
+    if isinstance(points, str | bytes) or not hasattr(points, "__len__"):
+        raise ValueError("bh: expected a list of [H, B] pairs")
+    pairs = [_bh_pair(p, i) for i, p in enumerate(points)]
+    if pairs and pairs[0][0] == 0.0 and pairs[0][1] != 0.0:
+        raise ValueError("bh[0]: curve must start at (0, 0); remanence is not supported")
+    first = 1 if pairs and pairs[0] == (0.0, 0.0) else 0
+    if len(pairs) - first < 1:
+        raise ValueError("bh: needs at least one point besides (0, 0)")
+    h_prev, b_prev = 0.0, 0.0
+    for i in range(first, len(pairs)):
+        h, b = pairs[i]
+        if h <= h_prev:
+            raise ValueError(f"bh[{i}]: H must increase (H = {h} after {h_prev} A/m)")
+        if b <= b_prev:
+            raise ValueError(f"bh[{i}]: B must increase (B = {b} after {b_prev} T)")
+        slope = (b - b_prev) / (h - h_prev)
+        if slope < MU0 * (1.0 - _SLOPE_RTOL):
+            raise ValueError(
+                f"bh[{i}]: slope dB/dH = {slope / MU0:.4f} mu0 from the previous point is "
+                "below mu0 (the magnetisation would decrease)"
+            )
+        h_prev, b_prev = h, b
+    return tuple(pairs) if first else ((0.0, 0.0), *pairs)
+
+
+def _bh_pair(p: Any, i: int) -> tuple[float, float]:
+    if isinstance(p, str | bytes) or not hasattr(p, "__len__") or len(p) != 2:
+        raise ValueError(f"bh[{i}]: expected a pair [H, B] (got {p!r})")
+    h = _number(p[0], f"bh[{i}]")
+    b = _number(p[1], f"bh[{i}]")
+    if h < 0.0 or b < 0.0:
+        raise ValueError(f"bh[{i}]: H and B must be non-negative (got [{h}, {b}])")
+    return h, b
+
+
+def _hermite_curve(h: np.ndarray, b: np.ndarray) -> CubicHermiteSpline:
+    """Monotone cubic B(H): PCHIP interior slopes, end slopes as in the module docstring."""
+    d = PchipInterpolator(h, b).derivative()(h)
+    d[0] = max(d[0], 0.5 * b[1] / h[1])
+    d[-1] = MU0
+    return CubicHermiteSpline(h, b, d)
+
+
+def _build_table(points: tuple[tuple[float, float], ...]) -> _CurveTable:
+    """Dense nu(b2) knots, segment slopes and cumulative energy for one curve."""
+    h_pts = np.array([p[0] for p in points])
+    b_pts = np.array([p[1] for p in points])
+    spline = _hermite_curve(h_pts, b_pts)
+    h_last, b_last = float(h_pts[-1]), float(b_pts[-1])
+    h_log = np.geomspace(h_pts[1] / 1000, h_last, _N_CURVE)
+    h_curve = np.unique(np.concatenate([h_log, h_pts[1:]]))
+    h_top = h_last + max(_B_TABLE_TOP - b_last, b_last) / MU0
+    h_ext = np.geomspace(h_last, h_top, _N_EXTENSION)[1:]
+    h = np.concatenate([h_curve, h_ext])
+    b = np.concatenate([spline(h_curve), b_last + MU0 * (h_ext - h_last)])
+    b2 = np.concatenate([[0.0], b * b])
+    nu = np.concatenate([[1.0 / float(spline(0.0, 1))], h / b])
+    db2 = np.diff(b2)
+    if np.any(db2 <= 0.0):
+        raise ValueError("bh: curve could not be tabulated (B not strictly increasing)")
+    slope = np.append(np.diff(nu) / db2, 0.0)
+    # h = nu*b must increase on every segment: d h/d b = nu + 2 b2 slope, checked at both ends
+    seg = slope[:-1]
+    if np.any(nu[:-1] + 2 * b2[:-1] * seg <= 0) or np.any(nu[1:] + 2 * b2[1:] * seg <= 0):
+        raise ValueError("bh: curve too steep to tabulate monotonically; add points")
+    energy = np.concatenate([[0.0], np.cumsum(0.25 * (nu[:-1] + nu[1:]) * db2)])
+    for arr in (b2, nu, slope, energy):
+        arr.setflags(write=False)
+    return _CurveTable(spline, h_last, b_last, b2, nu, slope, energy)
+
+
+def carlson_b_of_h(h: ArrayLike, phi: float) -> np.ndarray:
+    """Carlson's empirical MR-fluid B(H) (thesis eq. 2.4), B in T from H in A/m.
+
+    B = 1.91 phi^1.133 (1 - exp(-10.97 mu0 H)) + mu0 H, phi = iron volume fraction.
+    """
+    h = np.asarray(h, dtype=float)
+    return 1.91 * phi**1.133 * (1.0 - np.exp(-10.97 * MU0 * h)) + MU0 * h
+
+
+def carlson_bh_points(phi: float) -> tuple[tuple[float, float], ...]:
+    """(H [A/m], B [T]) samples of Carlson's B(H): (0, 0) and 200 log-spaced H up to 2 MA/m."""
+    phi = _number(phi, "carlson.phi")
+    if not 0.0 < phi < 1.0:
+        raise ValueError(f"carlson.phi: iron volume fraction must be in (0, 1) (got {phi})")
+    h = np.concatenate([[0.0], np.geomspace(10.0, _CARLSON_H_MAX, _CARLSON_N)])
+    b = carlson_b_of_h(h, phi)
+    return tuple((float(x), float(y)) for x, y in zip(h, b, strict=True))
+
+
+def _parse_carlson(value: Any) -> tuple[tuple[tuple[float, float], ...], float]:
+    if not isinstance(value, dict):
+        raise ValueError("carlson: expected a mapping such as {phi: 0.32}")
+    for key in value:
+        if key != "phi":
+            raise ValueError(f"carlson.{key}: unknown key (only phi is allowed)")
+    if "phi" not in value:
+        raise ValueError("carlson.phi: missing iron volume fraction")
+    phi = _number(value["phi"], "carlson.phi")
+    return carlson_bh_points(phi), phi
+
+
+def _default_kind(magnetic_key: str, mu_r: float | None) -> str:
+    if magnetic_key == "carlson":
+        return "fluid"
+    if magnetic_key == "mu_r" and mu_r is not None and mu_r < 10.0:
+        return "nonmagnetic"
+    return "steel"
+
+
+def material_from_spec(
+    name: str, spec: dict, base: dict[str, Material] | None = None
+) -> Material:
+    """Build a Material from a config mapping.
+
+    Magnetic data: one of ``bh: [[H, B], ...]`` (A/m, T), ``mu_r: x`` or
+    ``carlson: {phi: x}``, or ``like: other_id`` (copied from ``base``, default the
+    built-in library) with any keys overridden.  Optional: ``kind``, ``conductivity``
+    (S/m), ``source`` and the fluid numbers ``viscosity_pa_s``, ``density_kg_m3``,
+    ``carrier_constant``.  Without ``kind``: bh -> steel, carlson -> fluid, mu_r -> steel
+    if mu_r >= 10 else nonmagnetic.  Errors are ValueErrors that start with the offending
+    sub-key, e.g. "bh[3]: B must increase ...".
+    """
+    if not isinstance(spec, dict):
+        raise ValueError(f"expected a mapping of material properties (got {type(spec).__name__})")
+    for key in spec:
+        if key not in _SPEC_KEYS:
+            raise ValueError(f"{key}: unknown material key (allowed: {', '.join(_SPEC_KEYS)})")
+    given = [k for k in _MAGNETIC_KEYS if k in spec]
+    if len(given) > 1:
+        raise ValueError(f"{'/'.join(given)}: give only one of bh, mu_r, carlson")
+    parent = _parent(spec["like"], base) if "like" in spec else None
+    if not given and parent is None:
+        raise ValueError("bh: no magnetic data; give one of bh, mu_r, carlson or like")
+
+    extras = dict(parent.extras) if parent is not None else {}
+    if given:
+        extras.pop("phi", None)
+        mu_r, bh = _magnetic_data(given[0], spec[given[0]], extras)
+    else:
+        mu_r, bh = parent.mu_r, parent.bh_points
+    for key in _FLUID_KEYS:
+        if key in spec:
+            extras[key] = _positive(spec[key], key)
+
+    if "kind" in spec:
+        kind = spec["kind"]
+    elif parent is not None:
+        kind = parent.kind
+    else:
+        kind = _default_kind(given[0], mu_r)
+    sigma = spec.get("conductivity", parent.conductivity if parent is not None else 0.0)
+    source = spec.get("source")
+    if source is None:
+        source = f"like {spec['like']}: {parent.source}" if parent is not None else "user config"
+    if not isinstance(source, str):
+        raise ValueError("source: expected a string")
+    extras_items = tuple(extras.items())
+    return Material(name, kind, sigma, source, mu_r=mu_r, bh_points=bh, extras=extras_items)
+
+
+def _parent(like: Any, base: dict[str, Material] | None) -> Material:
+    library = load_library() if base is None else base
+    if not isinstance(like, str) or like not in library:
+        known = ", ".join(sorted(library))
+        raise ValueError(f"like: unknown material {like!r} (known: {known})")
+    return library[like]
+
+
+def _magnetic_data(
+    key: str, value: Any, extras: dict[str, float]
+) -> tuple[float | None, tuple[tuple[float, float], ...] | None]:
+    """(mu_r, bh_points) from the one magnetic key of a spec; records Carlson phi in extras."""
+    if key == "mu_r":
+        return _positive(value, "mu_r"), None
+    if key == "carlson":
+        points, phi = _parse_carlson(value)
+        extras["phi"] = phi
+        return None, points
+    return None, _normalise_bh(value)
+
+
+def _positive(value: Any, key: str) -> float:
+    x = _number(value, key)
+    if x <= 0.0:
+        raise ValueError(f"{key}: must be positive (got {x})")
+    return x
+
+
+def load_library() -> dict[str, Material]:
+    """The built-in materials of mrvalve/data/materials.yaml, keyed by id."""
+    text = (resources.files("mrvalve") / "data" / "materials.yaml").read_text("utf-8")
+    entries = yaml.safe_load(text)["materials"]
+    library: dict[str, Material] = {}
+    for name, spec in entries.items():
+        try:
+            library[name] = material_from_spec(name, spec, base=library)
+        except ValueError as exc:
+            raise ValueError(f"materials.yaml: materials.{name}.{exc}") from exc
+    return library

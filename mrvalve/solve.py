@@ -1,0 +1,22 @@
+"""One magnetostatic solve of a design: the Python entry point behind `mrvalve solve`."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+from .config import Design, with_currents
+from .errors import MrvalveError
+from .magnetics.fd import prepare
+from .magnetics.solution import FieldSolution
+
+BACKENDS = ("fd",)
+
+
+def solve_design(
+    design: Design, currents: Mapping[str, float] | None = None, backend: str = "fd"
+) -> FieldSolution:
+    """Solve `design` at its operating currents, with per-coil overrides (A)."""
+    if backend not in BACKENDS:
+        raise MrvalveError(f"unknown backend {backend!r}; available: {', '.join(BACKENDS)}")
+    amps = with_currents(design, currents or {})
+    return prepare(design.geometry, design.materials, design.settings).solve(amps)
