@@ -262,7 +262,10 @@ def _from_template(section: Section, specs: list[_CoilSpec], materials):
     needs = [
         CoilNeed(s.name, s.turns, wires.winding_area_needed(1, s.wire, s.fill), s.section.path) for s in specs
     ]
-    built = tpl.build(params, part_mats, needs, stack)
+    try:
+        built = tpl.build(params, part_mats, needs, stack)
+    except ConfigError as exc:  # templates know key paths, not file lines
+        raise ConfigError(exc.key, exc.message, section.source.where(exc.key)) from None
     _check_no_overlap(section, built.regions)
     r_out, z_lo, z_hi = _extent(built.regions)
     if section.has("box"):

@@ -63,6 +63,7 @@ def summary(geometry: Geometry, solution: FieldSolution) -> dict[str, Any]:
             "material": s.material,
             "B_peak_T": s.b_peak,
             "B_mean_T": s.b_mean,
+            "B_p95_T": s.b_p95,
             "H_at_peak_Apm": s.h_peak,
             "mu_r_secant_at_peak": s.mu_r_secant_peak,
             "mu_r_differential_at_peak": s.mu_r_differential_peak,
@@ -116,10 +117,11 @@ def summary_text(data: dict[str, Any]) -> str:
         if c["supply_voltage_V"] is not None:
             lines.append(f"  {'':<16} supply {c['supply_voltage_V']:g} V → steady {c['steady_current_A']:.4f} A")
     lines.append("")
-    lines.append("steel saturation     B_peak (T)  B_mean (T)  μr_diff@peak  saturated vol.  state")
+    lines.append("steel saturation     B_peak (T)  B_95% (T)  B_mean (T)  μr_diff@peak  saturated vol.  state")
     for name, s in data["saturation"].items():
         lines.append(
-            f"  {name:<18} {s['B_peak_T']:10.3f}  {s['B_mean_T']:10.3f}  {s['mu_r_differential_at_peak']:12.1f}"
+            f"  {name:<18} {s['B_peak_T']:10.3f}  {s['B_p95_T']:9.3f}  {s['B_mean_T']:10.3f}"
+            f"  {s['mu_r_differential_at_peak']:12.1f}"
             f"  {s['saturated_volume_fraction'] * 100:13.1f} %  {s['state']}"
         )
     sv = data["solver"]

@@ -62,7 +62,7 @@ class FdModel:
                 f"(relative residual {result.residual:.2e}); raise solver.max_iterations"
             )
         lam = flux_linkages(self.coil_loads, result.psi_free)
-        ld = incremental_inductance(self.coil_loads, result.jacobian)
+        ld = incremental_inductance(self.coil_loads, result.tangent)
         psi = expand(self.system, result.psi_free).reshape(self.grid.shape)
         nz, nr = self.grid.shape
         mat_cells = self.cells.index.reshape(nz - 1, nr - 1)

@@ -105,7 +105,10 @@ def part_saturation(
     past = np.flatnonzero((mu_d < 0.1 * mu_max) & (curve_b > curve_b[np.argmax(mu_d)]))
     knee = float(curve_b[past[0]]) if len(past) else float(curve_b[-1])
     mu_peak = float(material.mu_r_differential(np.array([peak]))[0])
-    ratio = mu_peak / mu_max
+    # the state follows the |B| exceeded by 5 % of the volume: the single peak
+    # sits at a re-entrant corner, where |B| grows as the grid is refined
+    b95 = _volume_quantile(b, volume, 0.95)
+    ratio = float(material.mu_r_differential(np.array([b95]))[0]) / mu_max
     state = "linear" if ratio > 0.5 else ("knee" if ratio >= 0.1 else "saturated")
     return PartSaturation(
         region=region,
@@ -115,7 +118,15 @@ def part_saturation(
         h_peak=float(material.h_of_b(np.array([peak]))[0]),
         mu_r_secant_peak=float(material.mu_r_secant(np.array([max(peak, 1e-6)]))[0]),
         mu_r_differential_peak=mu_peak,
+        b_p95=b95,
         b_knee=knee,
         saturated_fraction=float(volume[b > knee].sum() / volume.sum()),
         state=state,
     )
+
+
+def _volume_quantile(values: np.ndarray, volume: np.ndarray, q: float) -> float:
+    """The value below which a share `q` of the volume lies."""
+    order = np.argsort(values)
+    cum = np.cumsum(volume[order]) / volume.sum()
+    return float(values[order][min(np.searchsorted(cum, q), len(values) - 1)])

@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..materials import Material
@@ -23,7 +24,7 @@ class NewtonSettings:
     """Convergence controls of the nonlinear solve."""
 
     tolerance: float = 1e-7  # relative residual ‖∇Π‖ / ‖F‖
-    step_tolerance: float = 1e-12  # or relative Newton step ‖Δψ‖ / ‖ψ‖ (round-off floor)
+    step_tolerance: float = 1e-8  # or relative Newton step ‖Δψ‖ / ‖ψ‖ (kinks of ν(B²) at round-off)
     max_iterations: int = 60
 
 
@@ -49,7 +50,7 @@ class NewtonResult:
     iterations: int
     residual: float
     converged: bool
-    jacobian: spla.SuperLU
+    tangent: Tangent  # exact Jacobian at the solution, for sensitivities
 
 
 class _State:
@@ -72,15 +73,49 @@ class _State:
         self.gradient = scatter(system, self.nu[:, None] * self.gp) - load
 
 
-def _jacobian(system: CellSystem, state: _State) -> spla.SuperLU:
+def _jacobian(system: CellSystem, state: _State) -> sp.csc_matrix:
+    """Newton's exact Jacobian (the energy's Hessian) at `state`."""
     coef = 2.0 * state.dnu / system.volume
     blocks = state.nu[:, None, None] * system.G
     nonlinear = coef != 0
     if np.any(nonlinear):
         g = state.gp[nonlinear]
         blocks[nonlinear] += coef[nonlinear, None, None] * g[:, :, None] * g[:, None, :]
-    matrix = assemble(system, blocks).tocsc()
+    return assemble(system, blocks).tocsc()
+
+
+def _factor(matrix: sp.csc_matrix) -> spla.SuperLU:
     return spla.splu(matrix, permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
+
+
+@dataclass
+class Tangent:
+    """Solves with the exact Jacobian J: by conjugate gradients preconditioned with
+    the latest sparse LU factorisation while that converges fast, else by a fresh LU.
+
+    Newton's Jacobians change little between late iterations and between
+    neighbouring current points, so an older factorisation is an excellent
+    preconditioner and most steps cost a few sparse products instead of a
+    factorisation. J is symmetric positive definite (the energy is convex).
+    """
+
+    matrix: sp.csc_matrix
+    lu: spla.SuperLU | None = None
+    max_cg: int = 12
+    factorisations: int = 0
+
+    def solve(self, rhs: np.ndarray, rtol: float) -> np.ndarray:
+        if self.lu is not None:
+            precond = spla.LinearOperator(self.matrix.shape, matvec=self.lu.solve, dtype=float)
+            x, info = spla.cg(self.matrix, rhs, rtol=rtol, atol=0.0, maxiter=self.max_cg, M=precond)
+            if info == 0:
+                return x
+        self.lu = _factor(self.matrix)
+        self.factorisations += 1
+        return self.lu.solve(rhs)
+
+    def update(self, matrix: sp.csc_matrix) -> None:
+        self.matrix = matrix
 
 
 def solve_newton(
@@ -89,22 +124,28 @@ def solve_newton(
     load: np.ndarray,
     settings: NewtonSettings,
     start: np.ndarray | None = None,
+    preconditioner: spla.SuperLU | None = None,
 ) -> NewtonResult:
-    """Minimise the discrete energy for the free-node load vector `load` (A·m)."""
+    """Minimise the discrete energy for the free-node load vector `load` (A·m).
+
+    `start` warm-starts ψ; `preconditioner` is a factorisation from a nearby
+    solve (e.g. the neighbouring table point) to reuse.
+    """
     groups = cells.groups()
     psi = np.zeros(len(system.free)) if start is None else np.asarray(start, dtype=float).copy()
     state = _State(system, groups, psi, load)
     scale = max(float(np.linalg.norm(load)), 1e-300)
     residual = float(np.linalg.norm(state.gradient)) / scale
     iterations = 0
-    lu = _jacobian(system, state)
+    tangent = Tangent(_jacobian(system, state), preconditioner)
     converged = residual <= settings.tolerance
     while not converged and iterations < settings.max_iterations:
-        step = -lu.solve(state.gradient)
+        # inexact Newton: linear tolerance tightens with the residual (quadratic convergence)
+        step = -tangent.solve(state.gradient, rtol=min(1e-2, 0.1 * residual))
         state = _line_search(system, groups, state, step, load)
         iterations += 1
         residual = float(np.linalg.norm(state.gradient)) / scale
-        lu = _jacobian(system, state)
+        tangent.update(_jacobian(system, state))
         small_step = np.linalg.norm(step) <= settings.step_tolerance * np.linalg.norm(state.psi_free)
         converged = residual <= settings.tolerance or small_step
     return NewtonResult(
@@ -115,7 +156,7 @@ def solve_newton(
         iterations=iterations,
         residual=residual,
         converged=converged,
-        jacobian=lu,
+        tangent=tangent,
     )
 
 
@@ -141,9 +182,7 @@ def flux_linkages(load_per_amp: Sequence[np.ndarray], psi_free: np.ndarray) -> n
     return np.array([float(np.dot(f, psi_free)) for f in load_per_amp])
 
 
-def incremental_inductance(
-    load_per_amp: Sequence[np.ndarray], jacobian: spla.SuperLU
-) -> np.ndarray:
+def incremental_inductance(load_per_amp: Sequence[np.ndarray], tangent: Tangent) -> np.ndarray:
     """∂λ_j/∂I_k = f_jᵀ·J⁻¹·f_k from the converged Jacobian (H)."""
-    sens = [jacobian.solve(f) for f in load_per_amp]
+    sens = [tangent.solve(f, rtol=1e-10) for f in load_per_amp]
     return np.array([[float(np.dot(fj, sk)) for sk in sens] for fj in load_per_amp])

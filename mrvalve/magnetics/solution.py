@@ -45,9 +45,11 @@ class ProbeResult:
 class PartSaturation:
     """Where a steel part sits on its B–H curve (the thesis' Fig. 4.8 view).
 
-    `state` is ``linear`` while the differential permeability at the part's
-    peak |B| is above half the curve's maximum, ``saturated`` below a tenth of
-    it, and ``knee`` in between. `b_knee` is the |B| at which the
+    `b_p95` is the |B| exceeded in 5 % of the part's volume. `state` is
+    ``linear`` while the differential permeability at `b_p95` is above half
+    the curve's maximum, ``saturated`` below a tenth of it, and ``knee`` in
+    between (the single peak sits at a re-entrant corner and grows as the grid
+    is refined, so it does not decide the state). `b_knee` is the |B| at which the
     differential permeability has fallen to a tenth of its maximum, and
     `saturated_fraction` the share of the part's volume above it.
     """
@@ -56,6 +58,7 @@ class PartSaturation:
     material: str
     b_peak: float  # T
     b_mean: float  # T, volume-weighted
+    b_p95: float  # T, exceeded in 5 % of the volume
     h_peak: float  # A/m at b_peak
     mu_r_secant_peak: float
     mu_r_differential_peak: float

@@ -1,0 +1,34 @@
+# The modified dual-coil valve of the thesis §5.7: the 0.51 mm valve with its core
+# turned down 0.7 mm on radius, giving a 1.21 mm gap (the thesis rounds to 1.2 mm).
+#
+# Published and kept: gap 0.51 mm; small coil 200 turns of 0.2 mm wire; large
+# coil 350 turns of 0.4 mm wire; EN3A steel; the same flow area as the
+# original 0.9 mm valve (core radius 1.7647 x 12 + 0.539 = 21.72 mm, so
+# gap x (2 r + gap) is equal) and the same flow-path length (50 mm of gap).
+# Reconstructed (the thesis gives no drawings): every other dimension. They
+# were chosen so the published field and time-constant figures are
+# approached; README.md says how close they come.
+name: dual_coil_120
+description: Thesis §5.7 modified dual-coil valve, core turned down to a 1.2 mm gap (dimensions reconstructed)
+geometry:
+  template: annular_housing_coil
+  core_radius: 21.02        # mm, turned down 0.7 mm on radius (thesis §5.7)
+  gap: 1.21                 # mm, 0.51 + 0.7
+  pole_length: 16           # mm, each of the two poles
+  spacer_length: 18         # mm, aluminium spacer = coil window height
+  spacer_thickness: 1.5     # mm
+  window_depth: 6.5         # mm
+  housing_thickness: 8      # mm
+  coil_stack: radial        # first coil innermost
+  materials: {core: en3a, poles: en3a, housing: en3a, spacer: aluminium, fluid: mrhccs4_b}
+coils:
+  - name: small             # fast "control" coil
+    turns: 200
+    wire: {diameter_mm: 0.2, insulation: grade1}
+    fill: 0.75
+    supply: {voltage: 12}
+  - name: large             # slow "blocking" coil
+    turns: 350
+    wire: {diameter_mm: 0.4, insulation: grade1}
+    fill: 0.75
+    supply: {voltage: 12}
