@@ -2,7 +2,7 @@
 #
 # Published and kept: gap 0.51 mm; small coil 200 turns of 0.2 mm wire; large
 # coil 350 turns of 0.4 mm wire; EN3A steel; the same flow area as the
-# original 0.9 mm valve (core radius 1.7647 x 12 + 0.539 = 21.72 mm, so
+# original 0.9 mm valve (core radius 1.7647 x 15 + 0.539 = 27.01 mm, so
 # gap x (2 r + gap) is equal) and the same flow-path length (50 mm of gap).
 # Reconstructed (the thesis gives no drawings): every other dimension. They
 # were chosen so the published field and time-constant figures are
@@ -11,13 +11,13 @@ name: dual_coil_051
 description: Thesis ch. 4 dual-coil MR valve, 0.51 mm gap (dimensions reconstructed)
 geometry:
   template: annular_housing_coil
-  core_radius: 21.72        # mm
+  core_radius: 27.01        # mm
   gap: 0.51                 # mm
   pole_length: 16           # mm, each of the two poles
   spacer_length: 18         # mm, aluminium spacer = coil window height
   spacer_thickness: 1.5     # mm
   window_depth: 6.5         # mm
-  housing_thickness: 8      # mm
+  housing_thickness: 11     # mm, thick enough that only the core saturates (thesis §4.3)
   coil_stack: radial        # first coil innermost
   materials: {core: en3a, poles: en3a, housing: en3a, spacer: aluminium, fluid: mrhccs4_b}
 coils:

@@ -3,7 +3,7 @@
 #
 # Published and kept: gap 0.51 mm; small coil 200 turns of 0.2 mm wire; large
 # coil 350 turns of 0.4 mm wire; EN3A steel; the same flow area as the
-# original 0.9 mm valve (core radius 1.7647 x 12 + 0.539 = 21.72 mm, so
+# original 0.9 mm valve (core radius 1.7647 x 15 + 0.539 = 27.01 mm, so
 # gap x (2 r + gap) is equal) and the same flow-path length (50 mm of gap).
 # Reconstructed (the thesis gives no drawings): every other dimension. They
 # were chosen so the published field and time-constant figures are
@@ -12,13 +12,13 @@ name: dual_coil_120
 description: Thesis §5.7 modified dual-coil valve, core turned down to a 1.2 mm gap (dimensions reconstructed)
 geometry:
   template: annular_housing_coil
-  core_radius: 21.02        # mm, turned down 0.7 mm on radius (thesis §5.7)
+  core_radius: 26.31        # mm, turned down 0.7 mm on radius (thesis §5.7)
   gap: 1.21                 # mm, 0.51 + 0.7
   pole_length: 16           # mm, each of the two poles
   spacer_length: 18         # mm, aluminium spacer = coil window height
   spacer_thickness: 1.5     # mm
   window_depth: 6.5         # mm
-  housing_thickness: 8      # mm
+  housing_thickness: 11     # mm, thick enough that only the core saturates (thesis §4.3)
   coil_stack: radial        # first coil innermost
   materials: {core: en3a, poles: en3a, housing: en3a, spacer: aluminium, fluid: mrhccs4_b}
 coils:

@@ -9,6 +9,8 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
+import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -95,8 +97,19 @@ def _materials(root: Section) -> dict[str, Material]:
         try:
             library[name] = material_from_spec(name, spec.data, library)
         except ValueError as exc:
-            raise spec.error(str(exc)) from None
+            raise _spec_error(spec, exc) from None
     return library
+
+
+_SUB_KEY = re.compile(r"([A-Za-z_]\w*(?:\[\d+\])*(?:\.[A-Za-z_]\w*)*): (.+)", re.DOTALL)
+
+
+def _spec_error(section: Section, exc: ValueError) -> ConfigError:
+    """A library ValueError ("sub_key: what is wrong") as a ConfigError at that sub-key."""
+    match = _SUB_KEY.fullmatch(str(exc))
+    if match is None:
+        return section.error(str(exc))
+    return section.error(match.group(2), match.group(1))
 
 
 def _material_name(section: Section, key: str, materials: Mapping[str, Material], default=None) -> str:
@@ -161,13 +174,14 @@ def _coil_specs(root: Section) -> list[_CoilSpec]:
         try:
             wire = wires.wire_from_spec(wire_sec.data)
         except ValueError as exc:
-            raise wire_sec.error(str(exc)) from None
+            raise _spec_error(wire_sec, exc) from None
         fill = sec.number("fill", 0.75, positive=True)
         if fill > wires.ORTHOCYCLIC_IDEAL_FILL:
             raise sec.error(
                 f"must be <= {wires.ORTHOCYCLIC_IDEAL_FILL:.3f} (ideal orthocyclic packing), got {fill:g}",
                 "fill",
             )
+        _check_windings_alone(sec)
         turns: int | None
         if sec.has("turns") and sec.child("turns").data == "max":
             turns = None
@@ -179,19 +193,26 @@ def _coil_specs(root: Section) -> list[_CoilSpec]:
     return specs
 
 
+def _check_windings_alone(sec: Section) -> None:
+    """A coil gives region and turns, or a windings list, not both."""
+    for key in ("region", "turns"):
+        if sec.has("windings") and sec.has(key):
+            raise sec.error("conflicts with windings: give region and turns, or a windings list, not both", key)
+
+
 def _coil(spec: _CoilSpec, windings: tuple[Winding, ...], regions: dict[str, Region]) -> Coil:
     sec = spec.section
     temperature = sec.number("temperature_C", 20.0)
     resistance = 0.0
-    for w in windings:
+    for k, w in enumerate(windings):
         region = regions[w.region]
         needed = wires.winding_area_needed(w.turns, spec.wire, spec.fill)
         if needed > region.area * (1 + 1e-6):
             raise sec.error(
                 f"{w.turns} turns of {spec.wire.label} (outer {spec.wire.outer_diameter / MM:.3f} mm) "
-                f"need {needed / MM**2:.1f} mm² at fill {spec.fill:g}, region {w.region!r} has "
-                f"{region.area / MM**2:.1f} mm²: the wire is too thick for the turns",
-                "turns",
+                f"need {needed / MM**2:.1f} mm² at fill {spec.fill:g} but region {w.region!r} has "
+                f"{region.area / MM**2:.1f} mm²: use fewer turns, a thinner wire or a larger region",
+                f"windings[{k}].turns" if sec.has("windings") else "turns",
             )
         resistance += wires.resistance(w.turns, 2 * np.pi * region.centroid_r, spec.wire, temperature)
     supply = sec.mapping("supply", {})
@@ -224,6 +245,8 @@ def _geometry(root: Section, materials: Mapping[str, Material]) -> Geometry:
         regions, windings, probes, bg, box_ = _from_template(section, specs, materials)
         if root.has("probes"):
             probes = _probes(root, box_)
+    elif not section.has("regions"):
+        raise _no_geometry_kind(section)
     else:
         regions, bg, box_ = _explicit_regions(section, materials)
         windings = _explicit_windings(specs, regions)
@@ -240,8 +263,24 @@ def _geometry(root: Section, materials: Mapping[str, Material]) -> Geometry:
     return Geometry(geometry.name, geometry.regions, bg, box_, coils, probes)
 
 
+def _no_geometry_kind(section: Section) -> ConfigError:
+    """geometry without template: or regions: (a misspelt key gets its suggestion first)."""
+    params = {p.name for tpl in TEMPLATES.values() for p in tpl.parameters}
+    section.reject_unknown(params | {"template", "regions", "materials", "coil_stack", "box", "background"})
+    return section.error(f"needs template: (one of {', '.join(TEMPLATES)}) or regions: [...]")
+
+
+def _explicit_only(specs: list[_CoilSpec], template: str) -> None:
+    """Coils of a template may not choose their regions or polarity: the template does."""
+    for s in specs:
+        for key in ("region", "windings", "polarity"):
+            if s.section.has(key):
+                raise s.section.error(f"is for explicit regions only; template {template} places the coils", key)
+
+
 def _from_template(section: Section, specs: list[_CoilSpec], materials):
     name = section.string("template", choices=tuple(TEMPLATES))
+    _explicit_only(specs, name)
     tpl = TEMPLATES[name]
     known = {p.name for p in tpl.parameters} | {"template", "materials", "coil_stack", "box", "background"}
     section.reject_unknown(known)
@@ -343,8 +382,8 @@ def _shape(sec: Section) -> Polygon:
         if r < 0:
             raise sec.error(f"r must be >= 0 (the half-plane r >= 0), got {r:g}", f"polygon[{k}]")
         points.append((r * MM, z * MM))
-    poly = Polygon(points)
-    if len(points) < 3 or not poly.is_valid or poly.area <= 0:
+    poly = Polygon(points) if len(points) >= 3 else Polygon()
+    if poly.is_empty or not poly.is_valid or poly.area <= 0:
         raise sec.error("must be a simple (non-self-intersecting) polygon with at least 3 vertices", "polygon")
     return poly
 
@@ -357,6 +396,8 @@ def _explicit_windings(specs: list[_CoilSpec], regions: list[Region]) -> dict[st
         if sec.has("windings"):
             windings = []
             for w in sec.items("windings"):
+                if not isinstance(w.data, dict):
+                    raise w.error("each winding must be a mapping {region, turns, polarity}")
                 w.reject_unknown(("region", "turns", "polarity"))
                 windings.append(Winding(_region_ref(w, names), w.integer("turns", positive=True),
                                         _polarity(w)))
@@ -397,18 +438,24 @@ def _probes(root: Section, box_: tuple[float, float, float]) -> list[Probe]:
     items = root.items("probes", [])
     if not items:
         raise root.error("must list at least one probe, e.g. {name: gap, r: 14.75, z: [-16, 16]} (mm)", "probes")
+    names = set()
     for sec in items:
+        if not isinstance(sec.data, dict):
+            raise sec.error("each probe must be a mapping {name, r, z} (mm)")
         sec.reject_unknown(("name", "r", "z"))
         name = sec.string("name")
+        if name in names:
+            raise sec.error(f"probe name {name!r} is used twice", "name")
+        names.add(name)
         r_val, z_val = sec.child("r").data, sec.child("z").data
+        if isinstance(r_val, list) and isinstance(z_val, list):
+            raise sec.error("give r as a number and z as [z0, z1] (or r as [r0, r1] and z as a number)")
         if isinstance(r_val, list):
             r0, r1 = sec.numbers("r", 2, unit="mm")
             z0 = z1 = sec.number("z", unit="mm")
         else:
             r0 = r1 = sec.number("r", unit="mm")
             z0, z1 = sec.numbers("z", 2, unit="mm")
-        if isinstance(r_val, list) and isinstance(z_val, list):
-            raise sec.error("give r as a number and z as [z0, z1] (or r as [r0, r1] and z as a number)")
         for value, what in ((r0, "r"), (r1, "r")):
             if value < 0 or value * MM > box_[0]:
                 raise sec.error(f"lies outside the box (r_max {box_[0] / MM:g} mm)", what)
@@ -425,6 +472,9 @@ def with_currents(design: Design, currents: Mapping[str, float]) -> tuple[float,
     unknown = set(currents) - set(names)
     if unknown:
         raise ConfigError("--current", f"no coil named {', '.join(sorted(unknown))} (coils: {', '.join(names)})")
+    for name, value in currents.items():
+        if not math.isfinite(value):
+            raise ConfigError("--current", f"{name}: the current must be a finite number of amps, got {value}")
     out = []
     for c in design.geometry.coils:
         value = currents.get(c.name, c.operating_current)

@@ -6,6 +6,7 @@ path, so validation code can say ``valve.yaml:12: coils[0].turns: must be > 0``.
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -35,7 +36,7 @@ def _to_python(node: yaml.Node, path: str, marks: dict[str, int]) -> Any:
             sub = _join(path, str(key))
             marks[sub] = key_node.start_mark.line + 1
             if str(key) in out:
-                raise ConfigError(sub, "key given twice", f"line {marks[sub]}")
+                raise ConfigError(sub, "key given twice; keep only one of them")
             out[str(key)] = _to_python(value_node, sub, marks)
         return out
     if isinstance(node, yaml.SequenceNode):
@@ -50,6 +51,8 @@ def load_yaml(path: str | Path) -> Section:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ConfigError("(file)", f"cannot read config: {exc.strerror}", str(path)) from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError("(file)", f"cannot read config: not UTF-8 text (byte {exc.start})", str(path)) from None
     return parse_yaml(text, str(path))
 
 
@@ -63,7 +66,10 @@ def parse_yaml(text: str, filename: str = "<config>") -> Section:
         problem = getattr(exc, "problem", None) or str(exc)
         raise ConfigError("(syntax)", f"invalid YAML: {problem}", where) from None
     marks: dict[str, int] = {}
-    data = {} if node is None else _to_python(node, "", marks)
+    try:
+        data = {} if node is None else _to_python(node, "", marks)
+    except ConfigError as exc:  # a duplicate key: _to_python knows the line, not the file
+        raise ConfigError(exc.key, exc.message, f"{filename}:{marks[exc.key]}") from None
     return Section(data=data, path="", source=_Source(filename, marks))
 
 
@@ -75,9 +81,15 @@ class _Source:
     def where(self, path: str) -> str:
         """``file:line`` of `path`, or of its nearest ancestor written in the file."""
         while path not in self.marks and path:
-            path = re.sub(r"(\.[^.\[]*|\[\d+\])$", "", path)
+            path = _parent(path)
         line = self.marks.get(path)
         return f"{self.filename}:{line}" if line else self.filename
+
+
+def _parent(path: str) -> str:
+    """The key path one level up (``a.b[2]`` → ``a.b`` → ``a`` → ``""``)."""
+    parent = re.sub(r"(\.[^.\[]*|\[\d+\])$", "", path)
+    return "" if parent == path else parent
 
 
 @dataclass(frozen=True)
@@ -147,6 +159,8 @@ class Section:
         value = _as_number(self.child(key).data)
         if value is None:
             raise self.error(f"must be a number{_unit(unit)}, got {self.child(key).data!r}", key)
+        if not math.isfinite(value):
+            raise self.error(f"must be a finite number{_unit(unit)}, got {value:g}", key)
         if positive and not value > 0:
             raise self.error(f"must be > 0{_unit(unit)}, got {value:g}", key)
         if nonnegative and value < 0:
@@ -180,7 +194,7 @@ class Section:
         sub = self.child(key)
         value = sub.data
         if not isinstance(value, list) or not all(
-            isinstance(v, int | float) and not isinstance(v, bool) for v in value
+            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in value
         ):
             raise sub.error(f"must be a list of numbers{_unit(unit)}, got {value!r}")
         if length is not None and len(value) != length:

@@ -11,7 +11,9 @@ Templates
     poles separated by a non-magnetic spacer, a coil window behind the spacer
     closed by a steel housing. Flux runs up the core, across the gap at the
     upper pole, out through the housing and back across the gap at the lower
-    pole. Coils are stacked radially (first coil innermost) or axially.
+    pole. Coils are stacked radially (first coil innermost) or axially. A
+    window taller than the spacer reaches behind the poles, which then keep a
+    sleeve of `spacer_thickness` on the gap side and an end wall outside.
 ``annular_core_coil``
     The usual MR-damper piston: coils wound in grooves of the core, steel
     poles between and beside the grooves, a steel housing outside the gap;
@@ -114,29 +116,37 @@ def _housing_coil(p: dict[str, float], mat: dict[str, str], needs: Sequence[Coil
     rc, g = p["core_radius"], p["gap"]
     lp, ls = p["pole_length"], p["spacer_length"]
     ts, dw, th = p["spacer_thickness"], p["window_depth"], p["housing_thickness"]
+    hw = p["window_height"] or ls
     over = p["core_overhang"]
     bore = rc + g
     r_win = bore + ts
     r_out = r_win + dw + th
     half = ls / 2 + lp
+    if hw < ls - 1e-12 or hw / 2 >= half - 1e-12:
+        raise ConfigError(
+            "geometry.window_height",
+            f"the coil window ({hw * 1e3:g} mm high) must be at least spacer_length ({ls * 1e3:g} mm) and "
+            f"leave a steel end wall inside the poles (less than {2 * half * 1e3:g} mm)",
+        )
+    behind = box(r_win, -hw / 2, r_out, hw / 2)  # window and housing wall
     regions = [
         _rect("core", mat["core"], 0.0, rc, -half - over, half + over),
         _rect("gap", mat["fluid"], rc, bore, -half - over, half + over),
-        _rect("pole_lower", mat["poles"], bore, r_out, -half, -ls / 2),
-        _rect("pole_upper", mat["poles"], bore, r_out, ls / 2, half),
+        Region("pole_lower", mat["poles"], box(bore, -half, r_out, -ls / 2).difference(behind)),
+        Region("pole_upper", mat["poles"], box(bore, ls / 2, r_out, half).difference(behind)),
         _rect("spacer", mat["spacer"], bore, r_win, -ls / 2, ls / 2),
-        _rect("housing", mat["housing"], r_win + dw, r_out, -ls / 2, ls / 2),
+        _rect("housing", mat["housing"], r_win + dw, r_out, -hw / 2, hw / 2),
     ]
     windings: dict[str, tuple[Winding, ...]] = {}
     if needs:
         if stack == "radial":
-            for need, (start, depth) in zip(needs, _split(needs, dw, ls, "coil window"), strict=True):
+            for need, (start, depth) in zip(needs, _split(needs, dw, hw, "coil window"), strict=True):
                 a, b = r_win + start, r_win + start + depth
-                regions.append(_rect(f"coil_{need.name}", mat["coil"], a, b, -ls / 2, ls / 2))
-                windings[need.name] = (Winding(f"coil_{need.name}", _turns(need, (b - a) * ls)),)
+                regions.append(_rect(f"coil_{need.name}", mat["coil"], a, b, -hw / 2, hw / 2))
+                windings[need.name] = (Winding(f"coil_{need.name}", _turns(need, (b - a) * hw)),)
         else:
-            for need, (start, height) in zip(needs, _split(needs, ls, dw, "coil window"), strict=True):
-                z0 = -ls / 2 + start
+            for need, (start, height) in zip(needs, _split(needs, hw, dw, "coil window"), strict=True):
+                z0 = -hw / 2 + start
                 regions.append(_rect(f"coil_{need.name}", mat["coil"], r_win, r_win + dw, z0, z0 + height))
                 windings[need.name] = (Winding(f"coil_{need.name}", _turns(need, dw * height)),)
     probe = Probe("gap", rc + g / 2, -half - over, rc + g / 2, half + over)
@@ -197,6 +207,8 @@ TEMPLATES: dict[str, Template] = {
             Parameter("spacer_length", None, doc="axial length of the non-magnetic spacer = window height"),
             Parameter("spacer_thickness", 1.5, doc="radial wall of the spacer between gap and coils"),
             Parameter("window_depth", None, doc="radial depth of the coil window"),
+            Parameter("window_height", 0.0, "nonnegative",
+                      "axial height of the coil window (0: = spacer_length; taller windows reach behind the poles)"),
             Parameter("housing_thickness", None, doc="radial wall of the steel housing"),
             Parameter("core_overhang", 0.0, "nonnegative", "core and gap beyond each pole"),
         ),

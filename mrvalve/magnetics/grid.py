@@ -18,9 +18,9 @@ import numpy as np
 class GridSettings:
     """Resolution of the built-in solver's grid (metres)."""
 
-    h_max: float = 0.8e-3  # largest cell inside the device
-    h_far: float = 6e-3  # largest cell in the air around it
-    min_cells: int = 4  # fewest cells across any interval, e.g. the gap
+    h_max: float = 1.0e-3  # largest cell inside the device
+    h_far: float = 8e-3  # largest cell in the air around it
+    min_cells: int = 3  # fewest cells across any interval, e.g. the gap
     growth: float = 1.4  # largest ratio of neighbouring cell sizes
 
     def refined(self, factor: float) -> GridSettings:
