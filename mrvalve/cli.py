@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated
 
@@ -68,6 +70,59 @@ def solve(
         field_map(design.geometry, solution, plot)
         if not as_json:
             typer.echo(f"field map written to {plot}")
+
+
+@app.command()
+def tables(
+    config: Annotated[Path, typer.Argument(help="valve config (YAML)")],
+    out: Annotated[Path | None, typer.Option(help="table folder (default results/<valve name>)")] = None,
+    check: Annotated[bool, typer.Option("--check", help="rebuild and compare with the committed table")] = False,
+    backend: Annotated[str, typer.Option(help="field solver: fd (built-in)")] = "fd",
+    cold: Annotated[bool, typer.Option("--cold", help="solve every point from zero (no warm starts)")] = False,
+) -> None:
+    """Tabulate gap field and coil flux linkage / inductance over the grid of coil currents."""
+    from .solve import point_solver
+    from .tables import CHECK_RTOL, build_table, check_table, save_table, table_folder
+
+    try:
+        design = load_design(config)
+        folder = table_folder(design, out)
+        solver = point_solver(design, backend)
+        with _progress("solving table points") as advance:
+            table = build_table(design, solver, warm=not cold, progress=advance, backend=backend)
+        if check:
+            diffs = check_table(design, folder, table)
+            if diffs:
+                typer.echo(f"table drift in {folder} (tolerance {CHECK_RTOL:g} of each quantity's range):", err=True)
+                for line in diffs:
+                    typer.echo(f"  {line}", err=True)
+                raise typer.Exit(code=1)
+            typer.echo(f"{folder}: {table.shape} table matches the committed one (tolerance {CHECK_RTOL:g})")
+            return
+        save_table(table, folder)
+    except MrvalveError as exc:
+        _fail(exc)
+    shape = " × ".join(f"{n} {len(a)}" for n, a in zip(table.coil_names, table.axes, strict=True))
+    typer.echo(f"{folder}: table of {shape} current points written (table.csv, profile_*.csv, table.json, meta.yaml)")
+
+
+@contextmanager
+def _progress(label: str) -> Iterator[Callable[[int, int], None]]:
+    """A progress bar with ETA on stderr; yields a callback(done, total)."""
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    with Progress(TextColumn(label), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                  console=Console(stderr=True), transient=True) as bar:
+        task = None
+
+        def advance(done: int, total: int) -> None:
+            nonlocal task
+            if task is None:
+                task = bar.add_task("", total=total)
+            bar.update(task, completed=done)
+
+        yield advance
 
 
 if __name__ == "__main__":  # pragma: no cover

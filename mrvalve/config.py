@@ -30,7 +30,7 @@ from .materials import Material, load_library, material_from_spec
 from .yamlsource import Section, load_yaml
 
 MM = 1e-3
-_TOP_KEYS = ("name", "description", "geometry", "coils", "probes", "materials", "solver", "notes")
+_TOP_KEYS = ("name", "description", "geometry", "coils", "probes", "materials", "solver", "tables", "notes")
 
 
 @dataclass(frozen=True)
@@ -322,10 +322,11 @@ def _extent(regions: list[Region]) -> tuple[float, float, float]:
 
 
 def _check_no_overlap(section: Section, regions: list[Region]) -> None:
+    """Template parts may not collide; a later part wholly inside an earlier one (a groove) is an inset."""
     for i, a in enumerate(regions):
         for b in regions[i + 1:]:
             overlap = a.polygon.intersection(b.polygon).area
-            if overlap > 1e-12:
+            if overlap > 1e-12 and not a.polygon.contains(b.polygon):
                 raise section.error(
                     f"template parts {a.name!r} and {b.name!r} collide ({overlap / MM**2:.3g} mm² overlap); "
                     "check the dimensions"

@@ -12,11 +12,19 @@ from .magnetics.solution import FieldSolution
 BACKENDS = ("fd",)
 
 
+def point_solver(design: Design, backend: str = "fd"):
+    """A function (currents in A, previous solution or None) → FieldSolution for `design`.
+
+    The fd model is discretised once and warm-starts from the previous
+    solution; other backends solve each point afresh.
+    """
+    if backend not in BACKENDS:
+        raise MrvalveError(f"unknown backend {backend!r}; available: {', '.join(BACKENDS)}")
+    return prepare(design.geometry, design.materials, design.settings).solve
+
+
 def solve_design(
     design: Design, currents: Mapping[str, float] | None = None, backend: str = "fd"
 ) -> FieldSolution:
     """Solve `design` at its operating currents, with per-coil overrides (A)."""
-    if backend not in BACKENDS:
-        raise MrvalveError(f"unknown backend {backend!r}; available: {', '.join(BACKENDS)}")
-    amps = with_currents(design, currents or {})
-    return prepare(design.geometry, design.materials, design.settings).solve(amps)
+    return point_solver(design, backend)(with_currents(design, currents or {}), None)

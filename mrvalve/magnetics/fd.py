@@ -38,6 +38,14 @@ class FdSettings:
 
 
 @dataclass(frozen=True)
+class WarmStart:
+    """What a neighbouring solve hands on: its ψ and its Jacobian's factorisation."""
+
+    psi_free: np.ndarray
+    preconditioner: object
+
+
+@dataclass(frozen=True)
 class FdModel:
     """A geometry discretised for the built-in solver, ready for any currents."""
 
@@ -49,13 +57,22 @@ class FdModel:
     coil_loads: tuple[np.ndarray, ...]  # free-node load per ampere, one per coil
     settings: FdSettings
 
-    def solve(self, currents: Sequence[float], start: np.ndarray | None = None) -> FieldSolution:
-        """Solve at coil currents (A, in the geometry's coil order)."""
+    def solve(self, currents: Sequence[float], start: FieldSolution | None = None) -> FieldSolution:
+        """Solve at coil currents (A, in the geometry's coil order).
+
+        `start`, a solution of this model at nearby currents, warm-starts the
+        Newton iteration from its ψ and reuses its factorisation.
+        """
         t0 = time.perf_counter()
         currents = np.asarray(currents, dtype=float)
         load = sum((i * f for i, f in zip(currents, self.coil_loads, strict=True)),
                    np.zeros(len(self.system.free)))
-        result = solve_newton(self.system, self.cells, load, self.settings.newton, start)
+        warm = start.state if start is not None and isinstance(start.state, WarmStart) else None
+        result = solve_newton(
+            self.system, self.cells, load, self.settings.newton,
+            start=None if warm is None else warm.psi_free,
+            preconditioner=None if warm is None else warm.preconditioner,
+        )
         if not result.converged:
             raise MrvalveError(
                 f"the nonlinear solve did not converge in {result.iterations} Newton iterations "
@@ -90,7 +107,7 @@ class FdModel:
             saturation=self._saturation(result.b2),
             solver=info,
             field=FieldMap(self.grid.r, self.grid.z, psi, np.sqrt(result.b2).reshape(nz - 1, nr - 1)),
-            state=result.psi_free,
+            state=WarmStart(result.psi_free, result.tangent.lu),
         )
 
     def _saturation(self, b2: np.ndarray):

@@ -109,7 +109,7 @@ class FieldSolution:
     saturation: tuple[PartSaturation, ...]
     solver: SolverInfo
     field: FieldMap | None = None
-    state: np.ndarray | None = None  # backend state for warm starts (fd: free-node ψ)
+    state: object | None = None  # backend state for warm starts (fd: `WarmStart`)
 
     @property
     def inductance_secant(self) -> np.ndarray:
