@@ -28,7 +28,8 @@ def main(config: str = "configs/dual_coil_051.yaml") -> None:
     n = 1
     for axis in table.axes:
         n *= len(axis)
-    print(f"{design.name}: {' × '.join(str(len(a)) for a in table.axes)} table ({n} solves), grid set-up {t_prep:.2f} s")
+    dims = " × ".join(str(len(a)) for a in table.axes)
+    print(f"{design.name}: {dims} table ({n} solves), grid set-up {t_prep:.2f} s")
     print(f"  warm starts: {times[True]:6.2f} s  ({times[True] / n * 1e3:.0f} ms per point)")
     print(f"  cold starts: {times[False]:6.2f} s  ({times[False] / n * 1e3:.0f} ms per point)")
     print(f"  speed-up from warm starts: {times[False] / times[True]:.2f}×")
