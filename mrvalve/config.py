@@ -30,7 +30,8 @@ from .materials import Material, load_library, material_from_spec
 from .yamlsource import Section, load_yaml
 
 MM = 1e-3
-_TOP_KEYS = ("name", "description", "geometry", "coils", "probes", "materials", "solver", "tables", "notes")
+_TOP_KEYS = ("name", "description", "geometry", "coils", "probes", "materials", "solver", "tables", "fluid",
+             "hydraulics", "states", "requirements", "notes")
 
 
 @dataclass(frozen=True)
@@ -47,6 +48,7 @@ class Design:
     materials: Mapping[str, Material]
     settings: FdSettings
     config_hash: str
+    magnetics_hash: str  # of the sections the lookup table depends on
     source: str  # file name, or "<dict>"
 
 
@@ -69,6 +71,14 @@ def config_hash(raw: dict) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+MAGNETIC_SECTIONS = ("geometry", "coils", "probes", "materials", "solver", "tables")
+
+
+def magnetics_hash(raw: dict) -> str:
+    """Hash of the sections a lookup table depends on (not fluid, hydraulics or requirements)."""
+    return config_hash({k: raw[k] for k in MAGNETIC_SECTIONS if k in raw})
+
+
 def _design(root: Section, source: str) -> Design:
     if not isinstance(root.data, dict):
         raise root.error("the config must be a mapping of sections (geometry, coils, ...)")
@@ -82,6 +92,7 @@ def _design(root: Section, source: str) -> Design:
         materials=materials,
         settings=_settings(root.mapping("solver", {})),
         config_hash=config_hash(root.data),
+        magnetics_hash=magnetics_hash(root.data),
         source=source,
     )
 

@@ -76,6 +76,24 @@ class Table:
         z, h = self.profiles[probe]
         return z, _interpolator(self.axes, h)(self._point(currents))[0]
 
+    def slice(self, fixed: Mapping[str, float]) -> Table:
+        """The table over the other coils, with the coils in `fixed` held at those currents (A)."""
+        keep = [k for k, n in enumerate(self.coil_names) if n not in fixed]
+        quantities, profiles = dict(self.quantities), dict(self.profiles)
+        for k in sorted((self.coil_names.index(n) for n in fixed), reverse=True):
+            value = fixed[self.coil_names[k]]
+            self._point([value if j == k else a[0] for j, a in enumerate(self.axes)])  # range check
+            quantities = {n: _along_axis(v, k, value, self.axes[k]) for n, v in quantities.items()}
+            profiles = {n: (z, _along_axis(h, k, value, self.axes[k])) for n, (z, h) in profiles.items()}
+        return Table(
+            coil_names=tuple(self.coil_names[k] for k in keep),
+            axes=tuple(self.axes[k] for k in keep),
+            resistance={n: self.resistance[n] for n in self.coil_names if n not in fixed},
+            quantities=quantities,
+            profiles=profiles,
+            meta=self.meta,
+        )
+
     def _point(self, currents) -> np.ndarray:
         if isinstance(currents, Mapping):
             missing = [c for c in self.coil_names if c not in currents]
@@ -90,6 +108,15 @@ class Table:
                     f"({axis[0]:g} … {axis[-1]:g} A); extend tables.currents and rebuild"
                 )
         return point
+
+
+def _along_axis(values: np.ndarray, k: int, x: float, axis: np.ndarray) -> np.ndarray:
+    """`values` linearly interpolated at x along array axis k (which the table's axis `axis` labels)."""
+    if len(axis) == 1:
+        return np.take(values, 0, axis=k)
+    i = int(np.clip(np.searchsorted(axis, x, side="right") - 1, 0, len(axis) - 2))
+    w = (x - axis[i]) / (axis[i + 1] - axis[i])
+    return (1 - w) * np.take(values, i, axis=k) + w * np.take(values, i + 1, axis=k)
 
 
 def _interpolator(axes, values) -> RegularGridInterpolator:
@@ -216,6 +243,7 @@ def _meta(design: Design, backend: str) -> dict:
     return {
         "config": design.raw,
         "config_hash": design.config_hash,
+        "magnetics_hash": design.magnetics_hash,
         "config_source": design.source,
         "backend": backend,
         "solver_settings": asdict(design.settings),
@@ -351,8 +379,9 @@ def check_table(design: Design, folder: str | Path, fresh: Table, rtol: float = 
     """Differences between the committed table in `folder` and a freshly built one."""
     committed = load_table(folder)
     diffs = []
-    if committed.meta.get("config_hash") != design.config_hash:
-        diffs.append("the config changed since the committed table was written (its hash differs)")
+    if committed.meta.get("magnetics_hash") != design.magnetics_hash:
+        diffs.append("the config's geometry, coils, materials, solver or table grid changed since the committed "
+                     "table was written (its magnetics hash differs)")
     return diffs + compare_tables(committed, fresh, rtol)
 
 

@@ -210,14 +210,30 @@ def active_segments(
 
 
 def _bounded_by_steel(fluid, geometry: Geometry, r_p: float, z: float, is_steel, eps: float) -> bool:
-    line = LineString([(0.0, z), (geometry.box[0], z)])
-    cut = fluid.intersection(line)
+    band = _band_at(fluid, geometry, r_p, z, eps)
+    if band is None:
+        return False
+    mats = geometry.material_at(np.array([band[0] - eps, band[1] + eps]), np.array([z, z]))
+    return bool(is_steel(mats[0]) and is_steel(mats[1]))
+
+
+def _band_at(fluid, geometry: Geometry, r_p: float, z: float, eps: float = 1e-7) -> tuple[float, float] | None:
+    """(r_in, r_out) of the stretch of `fluid` crossed by the horizontal line at z that holds r_p."""
+    cut = fluid.intersection(LineString([(0.0, z), (geometry.box[0], z)]))
     for piece in getattr(cut, "geoms", [cut]):
         if piece.is_empty or piece.geom_type != "LineString":
             continue
         xs = shapely.get_coordinates(piece)[:, 0]
-        r_in, r_out = float(xs.min()), float(xs.max())
-        if r_in - eps <= r_p <= r_out + eps:
-            mats = geometry.material_at(np.array([r_in - eps, r_out + eps]), np.array([z, z]))
-            return bool(is_steel(mats[0]) and is_steel(mats[1]))
-    return False
+        if xs.min() - eps <= r_p <= xs.max() + eps:
+            return float(xs.min()), float(xs.max())
+    return None
+
+
+def fluid_band(probe: Probe, geometry: Geometry, is_fluid) -> tuple[float, float]:
+    """(r_in, r_out) of the fluid gap around a vertical probe, at the probe's middle height (m)."""
+    visible = geometry.effective_polygons()
+    fluid = shapely.union_all([poly for reg, poly in visible if is_fluid(reg.material)])
+    band = _band_at(fluid, geometry, probe.r0, 0.5 * (probe.z0 + probe.z1))
+    if band is None:
+        raise ValueError(f"probe {probe.name!r} does not run through a fluid region")
+    return band

@@ -35,6 +35,7 @@ config:
     supply:
       voltage: 12
 config_hash: ab1a9d4a0316b88fc42451f147670b0bf0422c1e0d5558a45427820aa4c06de4
+magnetics_hash: a959bd831fa3502fd01e3dfa4af7b281f85c16c1669bf13bba1aab37d9a465a4
 config_source: configs/dual_coil_051.yaml
 backend: fd
 solver_settings:
@@ -48,4 +49,4 @@ solver_settings:
     step_tolerance: 1.0e-08
     max_iterations: 60
 mrvalve_version: 0.1.0
-date: '2026-12-13T02:38:46+00:00'
+date: '2026-12-13T02:44:22+00:00'

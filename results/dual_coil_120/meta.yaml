@@ -36,6 +36,7 @@ config:
     supply:
       voltage: 12
 config_hash: c541d67124dc383a0b134e416d279d0e7719c1b4e3a74622bcc735fbbd337106
+magnetics_hash: 3aa26915016b9467de1779ac7976a73746854bfb92a32db70c436216a2a2fe5b
 config_source: configs/dual_coil_120.yaml
 backend: fd
 solver_settings:
@@ -49,4 +50,4 @@ solver_settings:
     step_tolerance: 1.0e-08
     max_iterations: 60
 mrvalve_version: 0.1.0
-date: '2026-12-13T02:38:52+00:00'
+date: '2026-12-13T02:44:28+00:00'

@@ -28,6 +28,7 @@ config:
     supply:
       voltage: 13.94
 config_hash: b42a17df6ad5c6cd7ee0f4f587ad119624b228a300186ab3a5f92501688fdeee
+magnetics_hash: 140934a9645f830803929c124fdf3968f8c93201318f75f04053eab85ff7b416
 config_source: configs/original_single_coil.yaml
 backend: fd
 solver_settings:
@@ -41,4 +42,4 @@ solver_settings:
     step_tolerance: 1.0e-08
     max_iterations: 60
 mrvalve_version: 0.1.0
-date: '2026-12-13T02:38:54+00:00'
+date: '2026-12-13T02:44:30+00:00'
