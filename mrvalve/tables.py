@@ -134,7 +134,11 @@ def current_axes(design: Design) -> tuple[np.ndarray, ...]:
     """The table's current axis per coil from the config's ``tables.currents`` (A).
 
     Each coil takes ``{max: A, steps: n}`` (0 … max), ``{min, max, steps}`` or a
-    list of currents; a coil not listed runs 0 … its operating current in 11 steps.
+    list of currents. A coil not listed runs 0 … its operating current in 11
+    steps; in a valve of several coils from −¼ of it, because switching the
+    coils on together drives a brief reverse current through the slower one
+    (about −10 % on the dual-coil valve), which the step response must find in
+    the table. 0 A stays a grid point.
     """
     root = Section(design.raw, "", _Source(design.source))
     section = root.mapping("tables", {})
@@ -144,14 +148,17 @@ def current_axes(design: Design) -> tuple[np.ndarray, ...]:
     for key in spec.key_names():
         if key not in names:
             raise spec.error(f"no coil named {key!r} (coils: {', '.join(names)})", key)
-    return tuple(_axis(spec, c) for c in design.geometry.coils)
+    coupled = len(design.geometry.coils) > 1
+    return tuple(_axis(spec, c, coupled) for c in design.geometry.coils)
 
 
-def _axis(spec: Section, coil) -> np.ndarray:
+def _axis(spec: Section, coil, coupled: bool) -> np.ndarray:
     if not spec.has(coil.name):
         top = coil.operating_current
         if top is None or top == 0:
             raise spec.error(f"give a current range for coil {coil.name!r}, e.g. {{max: 1.0, steps: 11}}")
+        if coupled:  # switching coils on together induces a brief reverse current in the slower one
+            return np.linspace(-0.25 * top, top, DEFAULT_STEPS)
         return np.linspace(0.0, top, DEFAULT_STEPS)
     sub = spec.child(coil.name)
     if isinstance(sub.data, list):

@@ -114,7 +114,9 @@ def test_current_axes_from_config():
     small, large = current_axes(design)
     assert np.allclose(small, [0, 0.2, 0.4, 0.6]) and np.allclose(large, [0, 1.2])
     default = current_axes(load_design(DUAL))
-    assert len(default[0]) == 11 and default[0][-1] == pytest.approx(load_design(DUAL).geometry.coils[0].steady_current)
+    top = load_design(DUAL).geometry.coils[0].steady_current
+    assert len(default[0]) == 11 and default[0][-1] == pytest.approx(top) and default[0][0] == pytest.approx(-top / 4)
+    assert 0.0 in default[0]  # the off state is a grid point
     raw = yaml.safe_load(Path(DUAL).read_text(encoding="utf-8"))
     raw["tables"] = {"currents": {"small": [0.0, 0.5, 0.2]}}
     with pytest.raises(MrvalveError, match=r"tables.currents.small: .*strictly increasing"):
@@ -122,3 +124,13 @@ def test_current_axes_from_config():
     raw["tables"] = {"currents": {"tiny": [0.0, 0.5]}}
     with pytest.raises(MrvalveError, match=r"tables.currents.tiny: no coil named 'tiny'"):
         current_axes(design_from_dict(raw))
+
+
+def test_mixed_sign_warm_started_table_converges():
+    """Regression: at round-off the kinks of the tabulated ν(B²) made warm-started Newton cycle
+    (relative residual stuck at 4e-7) at (−0.135, 0.726) A on this grid."""
+    design = load_design(DUAL)
+    model = prepare(design.geometry, design.materials, design.settings)
+    axes = (np.linspace(-0.45, 0.6, 11), np.linspace(-0.45, 1.23, 11))
+    table = build_table(design, model.solve, axes=axes)
+    assert np.all(np.isfinite(table.quantities["gap.mean_H"]))

@@ -25,6 +25,7 @@ class NewtonSettings:
 
     tolerance: float = 1e-7  # relative residual ‖∇Π‖ / ‖F‖
     step_tolerance: float = 1e-8  # or relative Newton step ‖Δψ‖ / ‖ψ‖ (kinks of ν(B²) at round-off)
+    stall_step_tolerance: float = 1e-6  # relative step accepted when the energy no longer falls
     max_iterations: int = 60
 
 
@@ -132,6 +133,8 @@ def solve_newton(
     solve (e.g. the neighbouring table point) to reuse.
     """
     groups = cells.groups()
+    if not np.any(load):  # no current: the field is zero, whatever the start
+        start = None
     psi = np.zeros(len(system.free)) if start is None else np.asarray(start, dtype=float).copy()
     state = _State(system, groups, psi, load)
     scale = max(float(np.linalg.norm(load)), 1e-300)
@@ -142,12 +145,15 @@ def solve_newton(
     while not converged and iterations < settings.max_iterations:
         # inexact Newton: linear tolerance tightens with the residual (quadratic convergence)
         step = -tangent.solve(state.gradient, rtol=min(1e-2, 0.1 * residual))
-        state = _line_search(system, groups, state, step, load)
+        state, progressed = _line_search(system, groups, state, step, load)
         iterations += 1
         residual = float(np.linalg.norm(state.gradient)) / scale
         tangent.update(_jacobian(system, state))
-        small_step = np.linalg.norm(step) <= settings.step_tolerance * np.linalg.norm(state.psi_free)
-        converged = residual <= settings.tolerance or small_step
+        relative_step = np.linalg.norm(step) / max(np.linalg.norm(state.psi_free), 1e-300)
+        # at round-off the kinks of the tabulated ν(B²) can make Newton cycle between two
+        # quadratic models; a step that small no longer changes any reported figure
+        stalled = not progressed and relative_step <= settings.stall_step_tolerance
+        converged = residual <= settings.tolerance or relative_step <= settings.step_tolerance or stalled
     return NewtonResult(
         psi_free=state.psi_free,
         b2=state.b2,
@@ -160,21 +166,24 @@ def solve_newton(
     )
 
 
-def _line_search(system, groups, state: _State, step: np.ndarray, load: np.ndarray) -> _State:
-    """Backtrack until the energy falls (Armijo) or, at round-off, the residual does."""
+def _line_search(system, groups, state: _State, step: np.ndarray, load: np.ndarray) -> tuple[_State, bool]:
+    """Backtrack until the energy falls (Armijo) or, at round-off, the residual does.
+
+    Returns the new state and whether it made progress.
+    """
     slope = float(np.dot(state.gradient, step))
     grad_norm = np.linalg.norm(state.gradient)
     noise = 1e-13 * max(abs(state.objective), abs(state.energy), 1e-300)
     alpha = 1.0
-    for _ in range(40):
+    for _ in range(30):
         trial = _State(system, groups, state.psi_free + alpha * step, load)
-        if trial.objective <= state.objective + 1e-4 * alpha * slope:
-            return trial
+        if trial.objective < state.objective and trial.objective <= state.objective + 1e-4 * alpha * slope:
+            return trial, True
         at_roundoff = abs(trial.objective - state.objective) <= noise
-        if at_roundoff and np.linalg.norm(trial.gradient) < grad_norm:
-            return trial
+        if at_roundoff and np.linalg.norm(trial.gradient) < 0.9 * grad_norm:
+            return trial, True
         alpha *= 0.5
-    return trial
+    return state, False
 
 
 def flux_linkages(load_per_amp: Sequence[np.ndarray], psi_free: np.ndarray) -> np.ndarray:

@@ -40,6 +40,7 @@ solver_settings:
   newton:
     tolerance: 1.0e-07
     step_tolerance: 1.0e-08
+    stall_step_tolerance: 1.0e-06
     max_iterations: 60
 mrvalve_version: 0.1.0
-date: '2026-12-13T02:44:30+00:00'
+date: '2026-12-13T02:52:44+00:00'

@@ -1,0 +1,537 @@
+"""Pressure drop of an MR fluid through an annular gap in flow (valve) mode.
+
+SI units throughout: lengths in m, flow Q in m³/s, pressures in Pa, shear rate in 1/s.
+
+Geometry
+--------
+The annulus of radial width g and mean radius r_m is treated as a parallel-plate
+channel of width w = 2π·r_m (good for g/r_m ≲ 0.1).  Flows are magnitudes (Q ≥ 0); the
+pressure drop of reversed flow has the same size.
+
+The field along the gap
+-----------------------
+The field is given as an |H| profile along the gap: sample heights ``z`` (m) and |H|
+there (A/m).  The yield part is integrated along z, ∫τy(H(z))dz, rather than evaluated
+at one mean H: τy(H) is concave, so a profile with a dip (beside the non-magnetic spacer)
+gives less than its mean H would.  By default the trapezoid rule over the sample points
+is used, so the profile covers z[-1] − z[0]; pass ``weights`` (m, one per sample, e.g. the
+cell lengths of a midpoint rule) to choose another quadrature.  The covered span must not
+exceed ``annulus.length``; over the rest of the flow path only the viscous term acts.
+
+Models (``pressure_drop``)
+--------------------------
+``"bingham"`` (Phillips, thesis eq. 2.5), with a constant plastic viscosity η:
+    ΔP = 12ηQL/(g³w) + (1/g)·∫c·τy(H(z))dz.  ``c`` is a fixed number, ``"yang"`` (default;
+    Yang et al. 2002, evaluated with the local τy: c = 2.07 + 12Qη/(12Qη + 0.4wg²τy)) or
+    ``"exact"``: the exact plane-Poiseuille Bingham gradient G(z) (DATA.md §4) is
+    integrated along the profile, ΔP = ∫G dz + 12ηQ(L − span)/(g³w); the reported
+    viscous part is 12ηQL/(g³w) and the field part the rest.
+``"grobler"`` (thesis eq. 2.6):
+    ΔP = 12η(γ̇)QL/(g³w) + (c/g)·∫τy dz·½(2 − e^(−q·γ̇)), η(γ̇) = a(pγ̇)^(−k),
+    with Grobler's a = 1, p = 1.3e-4, k = 0.51, q = 1e-3, c = 2 (thesis, text after eq. 2.6).
+``"shear_thinning"`` (the thesis' final model, eqs. 19–21):
+    ΔP = C·4·L·τη/D + (c/g)·∫τy dz, τη = η(γ̇)·γ̇, η = (1.1e-4·γ̇)^(−0.3), c = 0.7, C a
+    fitted scale (default 1; not given in the thesis), D = 2g the hydraulic diameter.
+    With D = 2g, C = 1 and a Newtonian η it is exactly Phillips' viscous term, 2Lτη/g.
+
+In every model γ̇ = 6Q/(wg²) is the Newtonian wall shear rate (the thesis' γ̇).  Optional
+minor losses K·ρ·v²/2, v = Q/(wg), are added to the viscous part (``minor_k`` > 0).
+
+Zero flow
+---------
+At Q = 0 the viscous part is 0 and the field part is the static yield (blocking) pressure:
+(c/g)∫τy dz for a fixed c; 2.07/g·∫τy dz for Yang's c; 2/g·∫τy dz for the exact solution
+(the flow stops when G < 2τy/g everywhere); (c/2g)∫τy dz for Grobler's model (his factor
+½(2 − e⁰) = ½); (c/g)∫τy dz for the shear-thinning model.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.optimize import brentq
+
+from .rheology import THESIS_VISCOSITY, Viscosity, YieldStress
+
+MODELS: tuple[str, ...] = ("bingham", "grobler", "shear_thinning")
+C_MODES: tuple[str, ...] = ("yang", "exact")
+
+YANG_C0: float = 2.07  # Yang et al. (2002): c = 2.07 + 12Qη/(12Qη + 0.4wg²τy)
+YANG_B: float = 0.4
+THESIS_C: float = 0.7  # thesis §6.2, fitted yield factor of eq. 19
+EXACT_C_HIGH_FLOW: float = 3.0  # exact Bingham: c → 3 as the yield term becomes small
+
+
+# ---------------------------------------------------------------------------
+# validation helpers
+
+
+def _finite(value: object, name: str) -> float:
+    try:
+        x = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: must be a number (got {value!r})") from None
+    if not math.isfinite(x):
+        raise ValueError(f"{name}: must be finite (got {x})")
+    return x
+
+
+def _positive(value: object, name: str) -> float:
+    x = _finite(value, name)
+    if x <= 0.0:
+        raise ValueError(f"{name}: must be positive (got {x})")
+    return x
+
+
+def _flows(q: ArrayLike) -> np.ndarray:
+    flows = np.asarray(q, dtype=float)
+    if not np.all(np.isfinite(flows)):
+        raise ValueError("q: flows must be finite")
+    if np.any(flows < 0.0):
+        raise ValueError("q: flows must be >= 0 m³/s (give magnitudes)")
+    return flows
+
+
+def _fixed_c(c: object) -> float:
+    value = _finite(c, "c")
+    if value <= 0.0:
+        raise ValueError(f"c: must be positive (got {value})")
+    return value
+
+
+def _viscosity(viscosity: float | Viscosity) -> Viscosity:
+    if isinstance(viscosity, Viscosity):
+        return viscosity
+    return Viscosity.newtonian(_finite(viscosity, "viscosity"))
+
+
+def _plastic_viscosity(viscosity: float | Viscosity | None) -> float:
+    """Constant η (Pa·s) for the bingham model."""
+    if viscosity is None:
+        raise ValueError("viscosity: the bingham model needs the plastic viscosity (Pa·s)")
+    law = _viscosity(viscosity)
+    if law.kind == "newtonian":
+        return float(law.eta)
+    if law.k == 0.0:
+        return float(law.a)
+    raise ValueError("viscosity: the bingham model needs a constant (Newtonian) viscosity")
+
+
+@dataclass(frozen=True)
+class Annulus:
+    """Annular flow gap in the parallel-plate approximation.
+
+    ``gap`` g is the radial width (m), ``mean_radius`` r_m the radius of the gap's
+    centre line (m) and ``length`` L the total length the fluid flows through the gap (m),
+    which sets the viscous term.  Valid for g/r_m ≲ 0.1.
+    """
+
+    gap: float  # m
+    mean_radius: float  # m
+    length: float  # m
+
+    def __post_init__(self) -> None:
+        for name in ("gap", "mean_radius", "length"):
+            value = _finite(getattr(self, name), name)
+            if value <= 0.0:
+                raise ValueError(f"{name}: must be positive (got {value} m)")
+            object.__setattr__(self, name, value)
+        if self.gap >= 2.0 * self.mean_radius:
+            raise ValueError(f"gap: {self.gap} m leaves no core inside a mean radius of {self.mean_radius} m")
+
+    @property
+    def width(self) -> float:
+        """m: the channel width w = 2π·r_m."""
+        return 2.0 * math.pi * self.mean_radius
+
+    @property
+    def hydraulic_diameter(self) -> float:
+        """m: D_h = 2g (four times the area over the wetted perimeter of a thin gap)."""
+        return 2.0 * self.gap
+
+    @property
+    def area(self) -> float:
+        """m²: the flow area w·g."""
+        return self.width * self.gap
+
+
+@dataclass(frozen=True)
+class GroblerConstants:
+    """Constants of Grobler's model (thesis eq. 2.6 and the text after it).
+
+    η(γ̇) = a·(p·γ̇)^(−k) (a in Pa·s, p in s); the yield term is multiplied by
+    ½(2 − e^(−q·γ̇)) (q in s) and c.
+    """
+
+    a: float = 1.0
+    p: float = 1.3e-4
+    k: float = 0.51
+    q: float = 1e-3
+    c: float = 2.0
+
+    def __post_init__(self) -> None:
+        for name in ("a", "p", "q", "c"):
+            value = _finite(getattr(self, name), name)
+            if value <= 0.0:
+                raise ValueError(f"{name}: must be positive (got {value})")
+            object.__setattr__(self, name, value)
+        Viscosity.power_law(self.a, self.p, self.k)  # validates k
+
+    @property
+    def viscosity(self) -> Viscosity:
+        """Grobler's power-law viscosity a·(p·γ̇)^(−k)."""
+        return Viscosity.power_law(self.a, self.p, self.k)
+
+    def yield_factor(self, shear_rate: ArrayLike) -> np.ndarray:
+        """½(2 − e^(−q·γ̇)): ½ at rest, → 1 at high shear rate."""
+        rate = np.abs(np.asarray(shear_rate, dtype=float))
+        return np.asarray(0.5 * (2.0 - np.exp(-self.q * rate)))
+
+
+GROBLER: GroblerConstants = GroblerConstants()
+"""Grobler's published constants: a = 1, p = 1.3e-4, k = 0.51, q = 1e-3, c = 2."""
+
+
+@dataclass(frozen=True)
+class PressureDrop:
+    """Pressure drop per flow (arrays of the shape of ``q``), in Pa.
+
+    ``total`` = ``viscous`` + ``field``; ``viscous`` includes minor losses.
+    """
+
+    total: np.ndarray  # Pa
+    viscous: np.ndarray  # Pa
+    field: np.ndarray  # Pa, field-induced part
+
+
+# ---------------------------------------------------------------------------
+# closed forms
+
+
+def viscous_drop(q: ArrayLike, annulus: Annulus, viscosity_pa_s: float) -> np.ndarray:
+    """Newtonian plane-Poiseuille drop 12ηQL/(g³w) in Pa (Q in m³/s, η in Pa·s, L = annulus.length)."""
+    q = _flows(q)
+    g, w = annulus.gap, annulus.width
+    return np.asarray(12.0 * viscosity_pa_s * q * annulus.length / (g**3 * w))
+
+
+def wall_shear_rate(q: ArrayLike, annulus: Annulus) -> np.ndarray:
+    """Newtonian wall shear rate γ̇ = 6Q/(wg²) in 1/s (the thesis' γ̇, eq. 21)."""
+    q = _flows(q)
+    return np.asarray(6.0 * q / (annulus.width * annulus.gap**2))
+
+
+def bingham_gradient_exact(q: ArrayLike, tau_y: ArrayLike, annulus_gap: float, width: float, eta: float) -> np.ndarray:
+    """Pressure gradient G (Pa/m) of plane-Poiseuille Bingham flow, exact.
+
+    Solves Q = (w g³ G/12η)·(1 − 3δ/2 + δ³/2), δ = 2τy/(gG) ≤ 1 for G, broadcasting over
+    ``q`` (m³/s, ≥ 0) and ``tau_y`` (Pa, ≥ 0); g = ``annulus_gap`` (m), w = ``width`` (m),
+    η = ``eta`` (Pa·s).  With G0 = 2τy/g and a = Gn/G0, Gn = 12ηQ/(wg³) the Newtonian
+    gradient, δ solves the depressed cubic δ³ − (3 + 2a)δ + 2 = 0; its root in (0, 1] is
+    taken in trigonometric form and G = G0/δ is written through the other two roots
+    (Vieta), which keeps full precision from a → 0 (G → 2τy/g, no flow below it) to
+    a → ∞ (G → Gn, the Newtonian limit).  τy = 0 gives G = Gn exactly.
+    """
+    q = _flows(q)
+    tau = np.asarray(tau_y, dtype=float)
+    if np.any(tau < 0.0):
+        raise ValueError("tau_y: must be >= 0")
+    g, w, eta = (_positive(v, name) for v, name in ((annulus_gap, "annulus_gap"), (width, "width"), (eta, "eta")))
+    g_newton = 12.0 * eta * q / (w * g**3)
+    q_b, tau_b = np.broadcast_arrays(g_newton, tau)
+    out = np.array(q_b, dtype=float)  # τy = 0: Newtonian
+    yielding = tau_b > 0.0
+    if np.any(yielding):
+        t = tau_b[yielding]
+        a = q_b[yielding] * g / (2.0 * t)
+        one_minus_x = -np.expm1(-1.5 * np.log1p(2.0 * a / 3.0))  # 1 − (3/(3+2a))^1.5, accurately
+        beta = np.arcsin(np.sqrt(0.5 * one_minus_x))
+        theta = math.pi / 3.0 - 2.0 * beta / 3.0
+        # roots m·cos(θ) and m·cos(θ + 2π/3), m² = 4(3 + 2a)/3; δ = −2/(their product)
+        product = np.cos(theta) * np.cos(theta + 2.0 * math.pi / 3.0)  # < 0
+        out[yielding] = -(2.0 * t / g) * (2.0 / 3.0) * (3.0 + 2.0 * a) * product
+    return out
+
+
+def yang_coefficient(q: ArrayLike, tau_y: ArrayLike, annulus: Annulus, eta: float) -> np.ndarray:
+    """Yang et al.'s c = 2.07 + 12Qη/(12Qη + 0.4wg²τy) (dimensionless, broadcast over q and τy).
+
+    c → 3.07 when the yield term is small and → 2.07 when it dominates (or at Q = 0).
+    Where τy = 0 and Q = 0 (0/0) the limit of a vanishing yield term, 3.07, is returned.
+    """
+    q = _flows(q)
+    tau = np.asarray(tau_y, dtype=float)
+    viscous = 12.0 * q * eta
+    plastic = YANG_B * annulus.width * annulus.gap**2 * tau
+    denominator = viscous + plastic
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.where(denominator > 0.0, viscous / np.where(denominator > 0.0, denominator, 1.0), 1.0)
+    return np.asarray(YANG_C0 + ratio)
+
+
+# ---------------------------------------------------------------------------
+# the field profile
+
+
+def trapezoid_weights(z: ArrayLike) -> np.ndarray:
+    """Trapezoid-rule weights (m) for samples at increasing heights ``z`` (m)."""
+    z = np.asarray(z, dtype=float)
+    if z.ndim != 1 or z.size < 2:
+        raise ValueError("z: need a 1-D array of at least 2 heights")
+    dz = np.diff(z)
+    if np.any(dz <= 0.0):
+        raise ValueError("z: heights must increase strictly")
+    weights = np.zeros(z.size)
+    weights[:-1] += 0.5 * dz
+    weights[1:] += 0.5 * dz
+    return weights
+
+
+def _profile(
+    z: ArrayLike, h: ArrayLike, weights: ArrayLike | None, annulus: Annulus | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """(|H| samples in A/m, quadrature weights in m) of a validated profile.
+
+    With ``annulus`` the span the weights cover must not exceed its length."""
+    h = np.abs(np.asarray(h, dtype=float))
+    z = np.asarray(z, dtype=float)
+    if h.ndim != 1 or h.shape != z.shape:
+        raise ValueError(f"h: must be 1-D with one value per height (z has shape {z.shape}, h {h.shape})")
+    if not np.all(np.isfinite(h)):
+        raise ValueError("h: must be finite")
+    if weights is None:
+        wts = trapezoid_weights(z)
+    else:
+        wts = np.asarray(weights, dtype=float)
+        if wts.shape != z.shape:
+            raise ValueError(f"weights: need one per height (got shape {wts.shape}, z has {z.shape})")
+        if np.any(wts < 0.0) or not np.all(np.isfinite(wts)):
+            raise ValueError("weights: must be finite and >= 0 m")
+    span = float(wts.sum())
+    if annulus is not None and span > annulus.length * (1.0 + 1e-9):
+        raise ValueError(f"z: the profile spans {span:.6g} m, more than annulus.length = {annulus.length:.6g} m")
+    return h, wts
+
+
+def yield_integral(z: ArrayLike, h: ArrayLike, yield_stress: YieldStress, weights: ArrayLike | None = None) -> float:
+    """∫τy(|H(z)|)dz in Pa·m (trapezoid rule over ``z`` unless ``weights`` are given)."""
+    h_abs, wts = _profile(z, h, weights)
+    return float(np.dot(wts, yield_stress(h_abs)))
+
+
+# ---------------------------------------------------------------------------
+# the models
+
+
+def pressure_drop(
+    model: str,
+    q: ArrayLike,
+    annulus: Annulus,
+    z: ArrayLike,
+    h: ArrayLike,
+    yield_stress: YieldStress,
+    viscosity: float | Viscosity | None = None,
+    *,
+    c: float | str | None = None,
+    grobler: GroblerConstants = GROBLER,
+    scale_C: float = 1.0,
+    minor_k: float = 0.0,
+    density: float | None = None,
+    weights: ArrayLike | None = None,
+) -> PressureDrop:
+    """Pressure drop (Pa) of flows ``q`` (m³/s, ≥ 0) through ``annulus`` with the field profile (z, h).
+
+    ``model`` is ``"bingham"``, ``"grobler"`` or ``"shear_thinning"`` (see the module text).
+    ``viscosity`` is the fluid's plastic viscosity η in Pa·s (a number) or a `Viscosity`
+    law.  The bingham model needs a constant η (a number or a Newtonian `Viscosity`).  The
+    grobler and shear_thinning models carry their own law (Grobler's power law from
+    ``grobler``; the thesis' eq. 21): they ignore a plain number or ``None`` and use
+    their law unless a `Viscosity` instance is passed, which replaces it.  ``c`` defaults
+    per model: "yang" for bingham (also a number or "exact"), ``grobler.c`` = 2 for
+    grobler, 0.7 for shear_thinning.  ``scale_C`` is the thesis' fitted scale C of eq. 19 (shear_thinning
+    only).  ``minor_k`` (sum of the minor-loss coefficients K) with ``density`` (kg/m³)
+    adds K·ρ·v²/2, v = Q/(wg), to the viscous part.  ``weights`` (m) replace the trapezoid
+    rule over ``z``.
+    """
+    if model not in MODELS:
+        raise ValueError(f"model: must be one of {', '.join(MODELS)} (got {model!r})")
+    flows = _flows(q)
+    h_abs, wts = _profile(z, h, weights, annulus)
+    tau = yield_stress(h_abs)  # Pa at each sample
+    scale_C = _finite(scale_C, "scale_C")
+    if model != "shear_thinning" and scale_C != 1.0:
+        raise ValueError(f"scale_C: only the shear_thinning model has a fitted scale C (got {scale_C} for {model})")
+    if scale_C <= 0.0:
+        raise ValueError(f"scale_C: must be positive (got {scale_C})")
+    g, L = annulus.gap, annulus.length
+    rate = wall_shear_rate(flows, annulus)
+
+    if model == "bingham":
+        eta = _plastic_viscosity(viscosity)
+        viscous = viscous_drop(flows, annulus, eta)
+        field = _bingham_field(flows, tau, wts, annulus, eta, "yang" if c is None else c)
+    elif model == "grobler":
+        law = viscosity if isinstance(viscosity, Viscosity) else grobler.viscosity
+        c_value = grobler.c if c is None else _fixed_c(c)
+        viscous = 2.0 * L / g * law.stress(rate)  # = 12 η(γ̇) Q L/(g³w)
+        field = c_value / g * float(np.dot(wts, tau)) * grobler.yield_factor(rate)
+    else:
+        law = viscosity if isinstance(viscosity, Viscosity) else THESIS_VISCOSITY
+        c_value = THESIS_C if c is None else _fixed_c(c)
+        viscous = scale_C * 4.0 * L * law.stress(rate) / annulus.hydraulic_diameter
+        field = np.full(flows.shape, c_value / g * float(np.dot(wts, tau)))
+
+    viscous = viscous + minor_loss(flows, annulus, minor_k, density)
+    return PressureDrop(total=np.asarray(viscous + field), viscous=np.asarray(viscous), field=np.asarray(field))
+
+
+def _bingham_field(
+    flows: np.ndarray, tau: np.ndarray, wts: np.ndarray, annulus: Annulus, eta: float, c: float | str
+) -> np.ndarray:
+    """Field part (Pa) of the bingham model for each flow."""
+    g = annulus.gap
+    if isinstance(c, str):
+        if c not in C_MODES:
+            raise ValueError(f"c: must be a number or one of {', '.join(C_MODES)} (got {c!r})")
+        if c == "yang":
+            local_c = yang_coefficient(flows[..., None], tau, annulus, eta)
+            return np.asarray(np.sum(local_c * tau * wts, axis=-1) / g)
+        gradient = bingham_gradient_exact(flows[..., None], tau, g, annulus.width, eta)
+        g_newton = 12.0 * eta * flows[..., None] / (annulus.width * g**3)
+        return np.asarray(np.sum((gradient - g_newton) * wts, axis=-1))
+    return np.full(flows.shape, _fixed_c(c) / g * float(np.dot(wts, tau)))
+
+
+def minor_loss(q: ArrayLike, annulus: Annulus, minor_k: float, density: float | None) -> np.ndarray:
+    """Minor losses K·ρ·v²/2 in Pa, v = Q/(wg) the mean gap velocity; 0 when ``minor_k`` = 0."""
+    q = _flows(q)
+    k = _finite(minor_k, "minor_k")
+    if k < 0.0:
+        raise ValueError(f"minor_k: must be >= 0 (got {k})")
+    if k == 0.0:
+        return np.zeros(q.shape)
+    if density is None:
+        raise ValueError("density: needed (kg/m³) when minor_k > 0")
+    rho = _finite(density, "density")
+    if rho <= 0.0:
+        raise ValueError(f"density: must be positive (got {rho} kg/m³)")
+    v = q / annulus.area
+    return np.asarray(0.5 * k * rho * v**2)
+
+
+def blocking_pressure(
+    model: str,
+    annulus: Annulus,
+    z: ArrayLike,
+    h: ArrayLike,
+    yield_stress: YieldStress,
+    viscosity: float | Viscosity | None = None,
+    *,
+    q: float = 0.0,
+    **options: Any,
+) -> float:
+    """Total pressure drop (Pa) at the low flow ``q`` (m³/s; default 0, the static yield pressure).
+
+    ``options`` are passed on to `pressure_drop`.  At q = 0 this is the pressure the valve
+    holds before fluid flows (see the module text for each model's value).
+    """
+    drop = pressure_drop(model, q, annulus, z, h, yield_stress, viscosity, **options)
+    return float(drop.total)
+
+
+def field_limit(
+    model: str,
+    annulus: Annulus,
+    z: ArrayLike,
+    h: ArrayLike,
+    yield_stress: YieldStress,
+    *,
+    c: float | str | None = None,
+    grobler: GroblerConstants = GROBLER,
+    weights: ArrayLike | None = None,
+) -> float:
+    """Pa: the field-induced part of `pressure_drop` as Q → ∞.
+
+    (c/g)∫τy dz with c = 3.07 for Yang's c, 3 for the exact Bingham solution, the fixed c
+    otherwise (and Grobler's factor ½(2 − e^(−qγ̇)) → 1).
+    """
+    if model not in MODELS:
+        raise ValueError(f"model: must be one of {', '.join(MODELS)} (got {model!r})")
+    h_abs, wts = _profile(z, h, weights, annulus)
+    integral = float(np.dot(wts, yield_stress(h_abs)))
+    if model == "grobler":
+        c_value = grobler.c if c is None else _fixed_c(c)
+    elif model == "shear_thinning":
+        c_value = THESIS_C if c is None else _fixed_c(c)
+    elif c is None or c == "yang":
+        c_value = YANG_C0 + 1.0
+    elif c == "exact":
+        c_value = EXACT_C_HIGH_FLOW
+    else:
+        c_value = _fixed_c(c)
+    return c_value / annulus.gap * integral
+
+
+def field_saturation_flow(
+    model: str,
+    annulus: Annulus,
+    z: ArrayLike,
+    h: ArrayLike,
+    yield_stress: YieldStress,
+    viscosity: float | Viscosity | None = None,
+    *,
+    fraction: float = 0.95,
+    **options: Any,
+) -> float:
+    """Flow (m³/s) above which the field-induced pressure drop has stopped growing.
+
+    Definition: the smallest Q ≥ 0 at which the field part of `pressure_drop` reaches
+    ``fraction`` (default 95 %) of its large-flow limit `field_limit` (for Yang's c, the Q
+    where c = 0.95·3.07; for the exact Bingham solution where the effective c = 2.85; for
+    Grobler's model where ½(2 − e^(−qγ̇)) = 0.95, i.e. γ̇ = ln(10)/q).  It is 0 when the
+    field part already exceeds that at Q = 0 (a fixed c, the shear-thinning model, or no
+    field).  All models' field parts grow monotonically with Q, so the crossing is unique;
+    it is bracketed by decades of Q and refined with Brent's method to 1e-10 relative.
+    ``options`` are passed on to `pressure_drop` (``c``, ``grobler``, ``weights`` ...).
+    """
+    fraction = _finite(fraction, "fraction")
+    if not 0.0 < fraction < 1.0:
+        raise ValueError(f"fraction: must be in (0, 1) (got {fraction})")
+    limit_options = {k: options[k] for k in ("c", "grobler", "weights") if k in options}
+    target = fraction * field_limit(model, annulus, z, h, yield_stress, **limit_options)
+
+    def excess(flow: float) -> float:
+        drop = pressure_drop(model, flow, annulus, z, h, yield_stress, viscosity, **options)
+        return float(drop.field) - target
+
+    if excess(0.0) >= 0.0:
+        return 0.0
+    lo, hi = 0.0, annulus.width * annulus.gap**2 / 6.0  # start at the flow of γ̇ = 1/s
+    for _ in range(40):
+        if excess(hi) >= 0.0:
+            return float(brentq(excess, lo, hi, rtol=1e-10, xtol=1e-300))
+        lo, hi = hi, 10.0 * hi
+    raise ValueError("fraction: the field part does not reach this fraction of its limit at any flow")
+
+
+__all__ = [
+    "Annulus",
+    "GROBLER",
+    "GroblerConstants",
+    "PressureDrop",
+    "blocking_pressure",
+    "bingham_gradient_exact",
+    "field_limit",
+    "field_saturation_flow",
+    "minor_loss",
+    "pressure_drop",
+    "trapezoid_weights",
+    "viscous_drop",
+    "wall_shear_rate",
+    "yang_coefficient",
+    "yield_integral",
+]

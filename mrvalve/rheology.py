@@ -1,0 +1,254 @@
+"""MR-fluid rheology: field-induced yield stress and (shear-thinning) viscosity.
+
+SI units throughout: H in A/m, stresses in Pa, shear rate in 1/s, viscosity in Pa·s.
+
+Yield stress
+------------
+``YieldStress`` gives τy(|H|) either from Carlson's empirical fit (thesis eq. 2.3) or
+from a datasheet table, optionally multiplied by a ``scale``.  The thesis scaled the
+LORD MRF-132 curve "by trial and error" until it saturated at 40 kPa (its §6.2);
+``scaled_to_saturate_at(40e3)`` reproduces that step.
+
+Viscosity
+---------
+``Viscosity`` is either Newtonian (the plastic viscosity of the Bingham model) or a power
+law η = a·(p·γ̇)^(−k).  Two published power laws are provided:
+
+* ``GROBLER_VISCOSITY``: a = 1 Pa·s, p = 1.3e-4 s, k = 0.51 (thesis eq. 2.6, the constants
+  printed right after it);
+* ``THESIS_VISCOSITY``: η = (1.1e-4·γ̇)^(−0.3), i.e. a = 1 Pa·s, p = 1.1e-4 s, k = 0.3
+  (thesis eq. 21).
+
+A power law diverges at γ̇ = 0, but its stress η·γ̇ = a·p^(−k)·γ̇^(1−k) tends to 0 for k < 1;
+``Viscosity.stress`` returns that limit, so pressure drops stay finite at zero flow.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.interpolate import PchipInterpolator
+
+CARLSON_K: float = 271700.0
+"""Pa.  Carlson's yield-stress constant.  The thesis prints 27170 in eq. 2.3, but with
+φ = 0.32 that saturates at only 4.8 kPa, ten times below MRF-132DG's ≈ 48 kPa datasheet
+plateau (thesis Table 2.1).  The literature value 271700 gives 47.9 kPa, which matches the
+datasheet and its spot points (DATA.md §2b, §2c), so it is used here."""
+
+CARLSON_PHI_EXPONENT: float = 1.5239
+CARLSON_H_RATE: float = 6.33e-6  # m/A, the argument scale of tanh in eq. 2.3
+CARRIER_CONSTANTS: dict[str, float] = {"hydrocarbon": 1.0, "water": 1.16, "silicone": 0.95}
+"""Carlson's carrier-fluid factor C (thesis text after eq. 2.3; DATA.md §2b)."""
+
+PHI_MAX: float = 0.6  # upper bound of the iron volume fraction accepted (near random close packing)
+
+YIELD_KINDS: tuple[str, ...] = ("carlson", "table")
+VISCOSITY_KINDS: tuple[str, ...] = ("newtonian", "power_law")
+
+
+def _finite(value: object, name: str) -> float:
+    """``value`` as a finite float, else ValueError naming ``name``."""
+    try:
+        x = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: must be a number (got {value!r})") from None
+    if not math.isfinite(x):
+        raise ValueError(f"{name}: must be finite (got {x})")
+    return x
+
+
+def _positive(value: object, name: str) -> float:
+    x = _finite(value, name)
+    if x <= 0.0:
+        raise ValueError(f"{name}: must be positive (got {x})")
+    return x
+
+
+def _check_phi(phi: object, name: str = "phi") -> float:
+    x = _finite(phi, name)
+    if not 0.0 < x < PHI_MAX:
+        raise ValueError(f"{name}: must be in (0, {PHI_MAX}) (got {x})")
+    return x
+
+
+def carlson_saturation(phi: float, carrier: float = 1.0) -> float:
+    """Saturation yield stress C·K·φ^1.5239 of Carlson's fit, in Pa (47.9 kPa at φ = 0.32)."""
+    phi = _check_phi(phi)
+    carrier = _positive(carrier, "carrier")
+    return carrier * CARLSON_K * phi**CARLSON_PHI_EXPONENT
+
+
+def carlson_yield_stress(h: ArrayLike, phi: float, carrier: float = 1.0) -> np.ndarray:
+    """Carlson's empirical yield stress (thesis eq. 2.3, with K = 271700), in Pa.
+
+    τy = C·K·φ^1.5239·tanh(6.33e-6·|H|), H in A/m (τy is even in H), φ the iron volume
+    fraction, C the carrier factor (1.0 hydrocarbon, 1.16 water, 0.95 silicone).
+    """
+    tau_sat = carlson_saturation(phi, carrier)
+    h = np.abs(np.asarray(h, dtype=float))
+    return np.asarray(tau_sat * np.tanh(CARLSON_H_RATE * h))
+
+
+@dataclass(frozen=True)
+class YieldStress:
+    """τy(|H|) in Pa: Carlson's fit or a datasheet table, times ``scale``.
+
+    ``kind="carlson"`` needs ``phi`` (and optionally ``carrier``).  ``kind="table"`` needs
+    ``table_h`` (A/m, strictly increasing, ≥ 0) and ``table_tau`` (Pa, non-decreasing, ≥ 0);
+    the table is interpolated with a monotone PCHIP curve in H and held constant at the
+    last value beyond the last point.  If the table does not start at H = 0, the point
+    (0, 0) is put in front of it.  τy is even in H.
+    """
+
+    kind: str  # "carlson" | "table"
+    phi: float | None = None
+    carrier: float = 1.0
+    table_h: tuple[float, ...] = ()  # A/m
+    table_tau: tuple[float, ...] = ()  # Pa
+    scale: float = 1.0
+    _curve: PchipInterpolator | None = field(init=False, repr=False, compare=False, default=None)
+
+    def __post_init__(self) -> None:
+        if self.kind not in YIELD_KINDS:
+            raise ValueError(f"kind: must be one of {', '.join(YIELD_KINDS)} (got {self.kind!r})")
+        object.__setattr__(self, "scale", _positive(self.scale, "scale"))
+        object.__setattr__(self, "carrier", _positive(self.carrier, "carrier"))
+        if self.kind == "carlson":
+            if self.phi is None:
+                raise ValueError("phi: required for kind 'carlson'")
+            if self.table_h or self.table_tau:
+                raise ValueError("table_h: only for kind 'table'")
+            object.__setattr__(self, "phi", _check_phi(self.phi))
+            return
+        if self.phi is not None:
+            raise ValueError("phi: only for kind 'carlson'")
+        h, tau = _normalise_table(self.table_h, self.table_tau)
+        object.__setattr__(self, "table_h", h)
+        object.__setattr__(self, "table_tau", tau)
+        object.__setattr__(self, "_curve", PchipInterpolator(np.array(h), np.array(tau), extrapolate=False))
+
+    def __call__(self, h: ArrayLike) -> np.ndarray:
+        """τy in Pa at field strength ``h`` (A/m, any shape)."""
+        if self._curve is None:
+            return np.asarray(self.scale * carlson_yield_stress(h, self.phi, self.carrier))
+        a = np.abs(np.asarray(h, dtype=float))
+        h_last = self.table_h[-1]
+        inside = self._curve(np.minimum(a, h_last))
+        return np.asarray(self.scale * np.where(a < h_last, inside, self.table_tau[-1]))
+
+    @property
+    def saturation(self) -> float:
+        """Pa: the curve's value as H → ∞, after ``scale``."""
+        if self.kind == "carlson":
+            return self.scale * carlson_saturation(self.phi, self.carrier)
+        return self.scale * self.table_tau[-1]
+
+    def scaled_to_saturate_at(self, tau_sat: float) -> YieldStress:
+        """The same curve with ``scale`` set so that it saturates at ``tau_sat`` (Pa).
+
+        The thesis scaled its MRF-132 curve to saturate at 40 kPa (its §6.2, Fig. 6.3).
+        """
+        tau_sat = _positive(tau_sat, "tau_sat")
+        unscaled = self.saturation / self.scale
+        if unscaled <= 0.0:
+            raise ValueError("table_tau: a curve that is zero everywhere cannot be scaled")
+        return replace(self, scale=tau_sat / unscaled)
+
+
+def _normalise_table(table_h: object, table_tau: object) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Validated (H, τ) tuples of floats, with (0, 0) put in front when H starts above 0."""
+    try:
+        h = [_finite(x, "table_h") for x in table_h]  # type: ignore[union-attr]
+        tau = [_finite(x, "table_tau") for x in table_tau]  # type: ignore[union-attr]
+    except TypeError:
+        raise ValueError("table_h: table_h and table_tau must be sequences of numbers") from None
+    if len(h) != len(tau):
+        raise ValueError(f"table_h: {len(h)} values but table_tau has {len(tau)}")
+    if len(h) < 2:
+        raise ValueError(f"table_h: need at least 2 points (got {len(h)})")
+    if h[0] < 0.0:
+        raise ValueError(f"table_h: must be >= 0 A/m (got {h[0]})")
+    if any(b <= a for a, b in zip(h, h[1:], strict=False)):
+        raise ValueError("table_h: must increase strictly")
+    if tau[0] < 0.0:
+        raise ValueError(f"table_tau: must be >= 0 Pa (got {tau[0]})")
+    if any(b < a for a, b in zip(tau, tau[1:], strict=False)):
+        raise ValueError("table_tau: must not decrease")
+    if h[0] > 0.0:
+        h.insert(0, 0.0)
+        tau.insert(0, 0.0)
+    return tuple(h), tuple(tau)
+
+
+@dataclass(frozen=True)
+class Viscosity:
+    """Viscosity η(γ̇) in Pa·s as a function of shear rate γ̇ in 1/s.
+
+    ``kind="newtonian"``: η = ``eta`` (constant; the plastic viscosity of a Bingham fluid).
+    ``kind="power_law"``: η = a·(p·γ̇)^(−k), a in Pa·s, p in s, 0 ≤ k < 1 (the defaults are
+    Grobler's constants, thesis eq. 2.6).  η is infinite at γ̇ = 0 for k > 0; use ``stress``
+    for η·γ̇, which is finite there.
+    """
+
+    kind: str  # "newtonian" | "power_law"
+    eta: float | None = None  # Pa·s
+    a: float = 1.0  # Pa·s
+    p: float = 1.3e-4  # s
+    k: float = 0.51
+
+    def __post_init__(self) -> None:
+        if self.kind not in VISCOSITY_KINDS:
+            raise ValueError(f"kind: must be one of {', '.join(VISCOSITY_KINDS)} (got {self.kind!r})")
+        if self.kind == "newtonian":
+            if self.eta is None:
+                raise ValueError("eta: required for kind 'newtonian'")
+            object.__setattr__(self, "eta", _positive(self.eta, "eta"))
+            return
+        if self.eta is not None:
+            raise ValueError("eta: only for kind 'newtonian' (a power law uses a, p, k)")
+        object.__setattr__(self, "a", _positive(self.a, "a"))
+        object.__setattr__(self, "p", _positive(self.p, "p"))
+        k = _finite(self.k, "k")
+        if not 0.0 <= k < 1.0:
+            raise ValueError(f"k: must be in [0, 1) so that the stress grows with shear rate (got {k})")
+        object.__setattr__(self, "k", k)
+
+    @classmethod
+    def newtonian(cls, eta: float) -> Viscosity:
+        """Constant viscosity ``eta`` in Pa·s."""
+        return cls("newtonian", eta=eta)
+
+    @classmethod
+    def power_law(cls, a: float, p: float, k: float) -> Viscosity:
+        """η = a·(p·γ̇)^(−k): a in Pa·s, p in s, k dimensionless."""
+        return cls("power_law", a=a, p=p, k=k)
+
+    @property
+    def is_newtonian(self) -> bool:
+        """True when η does not depend on the shear rate."""
+        return self.kind == "newtonian" or self.k == 0.0
+
+    def __call__(self, shear_rate: ArrayLike) -> np.ndarray:
+        """η in Pa·s at shear rate ``shear_rate`` (1/s, ≥ 0; magnitudes are used)."""
+        rate = np.abs(np.asarray(shear_rate, dtype=float))
+        if self.kind == "newtonian":
+            return np.full(rate.shape, self.eta)
+        with np.errstate(divide="ignore"):
+            return np.asarray(self.a * (self.p * rate) ** (-self.k))
+
+    def stress(self, shear_rate: ArrayLike) -> np.ndarray:
+        """Viscous shear stress τη = η(γ̇)·γ̇ in Pa (thesis eq. 20); 0 at γ̇ = 0."""
+        rate = np.abs(np.asarray(shear_rate, dtype=float))
+        if self.kind == "newtonian":
+            return np.asarray(self.eta * rate)
+        return np.asarray(self.a * self.p ** (-self.k) * rate ** (1.0 - self.k))
+
+
+GROBLER_VISCOSITY: Viscosity = Viscosity.power_law(a=1.0, p=1.3e-4, k=0.51)
+"""Grobler's shear-thinning law, thesis eq. 2.6 (a = 1, p = 1.3e-4, k = 0.51, printed after it)."""
+
+THESIS_VISCOSITY: Viscosity = Viscosity.power_law(a=1.0, p=1.1e-4, k=0.3)
+"""The thesis' final shear-thinning law, eq. 21: η = (1.1e-4·γ̇)^(−0.3)."""
