@@ -32,3 +32,20 @@ coils:
     wire: {diameter_mm: 0.4, insulation: grade1}
     fill: 0.75
     supply: {voltage: 12}
+
+# -- evaluation (mrvalve evaluate): units L/s, bar, ms, kA/m ------------------------
+fluid:
+  # MRHCCS4-B with MRF-132DG's data as proxy; the thesis scaled its yield-stress
+  # curve down to saturate at 40 kPa to match its fluid (§6.1)
+  yield_stress: {model: carlson, phi: 0.32, saturate_at: 40000}
+hydraulics:
+  model: bingham            # Phillips' parallel-plate model, eq. 2.5
+  c: yang                   # flow-dependent c (Yang et al. 2002)
+  flow_lps: {min: 0, max: 0.5, steps: 26}
+  blocking_flow_lps: 0.005
+  response_flow_lps: 0.2
+requirements:              # the thesis' design targets (§4.2)
+  - {kind: response_t95, coil: small, max_ms: 30}      # control coil: 95 % within 30 ms
+  - {kind: gap_field, state: all, min_kApm: 220}       # both coils: blocking field
+  - {kind: power, state: all, max_W: 40}
+  - {kind: envelope, max_radius_mm: 50}

@@ -30,3 +30,15 @@ coils:
     # Table 3.3 ran on charged batteries: 2.213 A at "12 V" (13.94 V over 6.3 ohm)
     # and 1.095 A at "6 V"; --current coil=1.095 gives the second row.
     supply: {voltage: 13.94}
+
+# -- evaluation (mrvalve evaluate): units L/s, bar, ms, kA/m ------------------------
+fluid:
+  # MRHCCS4-B with MRF-132DG's data as proxy; the thesis scaled its yield-stress
+  # curve down to saturate at 40 kPa to match its fluid (§6.1)
+  yield_stress: {model: carlson, phi: 0.32, saturate_at: 40000}
+hydraulics:
+  model: bingham            # Phillips' parallel-plate model, eq. 2.5
+  c: yang                   # flow-dependent c (Yang et al. 2002)
+  flow_lps: {min: 0, max: 0.5, steps: 26}
+  blocking_flow_lps: 0.005
+  response_flow_lps: 0.2

@@ -46,7 +46,7 @@ def solve(
     current: Annotated[
         list[str] | None, typer.Option("--current", "-c", help="COIL=AMPS, overrides the config; repeatable")
     ] = None,
-    backend: Annotated[str, typer.Option(help="field solver: fd (built-in)")] = "fd",
+    backend: Annotated[str, typer.Option(help="field solver: fd (built-in) or femm (FEMM 4.2 / xfemm)")] = "fd",
     as_json: Annotated[bool, typer.Option("--json", help="print one JSON object instead of text")] = False,
     plot: Annotated[Path | None, typer.Option(help="write the |B| field map with flux lines (PNG)")] = None,
 ) -> None:
@@ -60,6 +60,8 @@ def solve(
         solution = solve_design(design, _parse_currents(current or []), backend)
     except MrvalveError as exc:
         _fail(exc)
+    if plot is not None and solution.field is None:
+        _fail(MrvalveError(f"--plot needs a field map, which the {backend} backend does not return; use --backend fd"))
     data = summary(design.geometry, solution)
     if as_json:
         json.dump(data, sys.stdout)
@@ -77,7 +79,7 @@ def tables(
     config: Annotated[Path, typer.Argument(help="valve config (YAML)")],
     out: Annotated[Path | None, typer.Option(help="table folder (default results/<valve name>)")] = None,
     check: Annotated[bool, typer.Option("--check", help="rebuild and compare with the committed table")] = False,
-    backend: Annotated[str, typer.Option(help="field solver: fd (built-in)")] = "fd",
+    backend: Annotated[str, typer.Option(help="field solver: fd (built-in) or femm")] = "fd",
     cold: Annotated[bool, typer.Option("--cold", help="solve every point from zero (no warm starts)")] = False,
 ) -> None:
     """Tabulate gap field and coil flux linkage / inductance over the grid of coil currents."""
@@ -123,6 +125,80 @@ def _progress(label: str) -> Iterator[Callable[[int, int], None]]:
             bar.update(task, completed=done)
 
         yield advance
+
+
+@app.command("femm-lua")
+def femm_lua(
+    config: Annotated[Path, typer.Argument(help="valve config (YAML)")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="Lua script to write")] = Path("valve.lua"),
+    current: Annotated[
+        list[str] | None, typer.Option("--current", "-c", help="COIL=AMPS, overrides the config; repeatable")
+    ] = None,
+) -> None:
+    """Write the complete FEMM 4.2 Lua script of the valve, to run by hand: femm.exe -lua-script=valve.lua."""
+    from .config import with_currents
+    from .magnetics.femm import render_lua
+
+    try:
+        design = load_design(config)
+        amps = with_currents(design, _parse_currents(current or []))
+        results = output.resolve().with_name(output.stem + "_results.txt")
+        output.write_text(render_lua(design, amps, str(results)), encoding="utf-8")
+    except MrvalveError as exc:
+        _fail(exc)
+    typer.echo(f"{output}: FEMM script written; it writes its results to {results}")
+
+
+@app.command()
+def evaluate(
+    config: Annotated[Path, typer.Argument(help="valve config (YAML)")],
+    table: Annotated[Path | None, typer.Option(help="lookup table folder (default: results/<valve name>, "
+                                                     "built when absent or stale)")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="print one JSON object instead of text")] = False,
+    plot: Annotated[Path | None, typer.Option(help="folder for ΔP–Q, step-response and τy–H plots")] = None,
+) -> None:
+    """Pressure drop, blocking, dynamic range and switching response, scored against the requirements."""
+    from .evalreport import evaluation_summary, evaluation_text
+    from .evalspec import eval_spec
+    from .evaluate import evaluate as run_evaluation
+    from .plots import evaluation_plots
+
+    try:
+        design = load_design(config)
+        spec = eval_spec(design)
+        lookup = _table_for(design, table)
+        result = run_evaluation(design, lookup, spec)
+    except MrvalveError as exc:
+        _fail(exc)
+    data = evaluation_summary(result)
+    if as_json:
+        json.dump(data, sys.stdout, allow_nan=False, default=str)
+        sys.stdout.write("\n")
+    else:
+        typer.echo(evaluation_text(data))
+    if plot is not None:
+        written = evaluation_plots(result, spec, plot)
+        if not as_json:
+            typer.echo("plots: " + ", ".join(str(p) for p in written))
+
+
+def _table_for(design, folder: Path | None):
+    """The design's lookup table: the given folder, else results/<name> when current, else built now."""
+    from .solve import point_solver
+    from .tables import build_table, load_table, table_folder
+
+    if folder is not None:
+        table = load_table(folder)
+        if table.meta.get("magnetics_hash") != design.magnetics_hash:
+            typer.echo(f"warning: {folder} was built from a different geometry/coils/materials config", err=True)
+        return table
+    default = table_folder(design, None)
+    if (default / "table.json").exists():
+        table = load_table(default)
+        if table.meta.get("magnetics_hash") == design.magnetics_hash:
+            return table
+    with _progress("building the lookup table") as advance:
+        return build_table(design, point_solver(design), progress=advance)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -9,7 +9,7 @@ from .errors import MrvalveError
 from .magnetics.fd import prepare
 from .magnetics.solution import FieldSolution
 
-BACKENDS = ("fd",)
+BACKENDS = ("fd", "femm")
 
 
 def point_solver(design: Design, backend: str = "fd"):
@@ -20,6 +20,15 @@ def point_solver(design: Design, backend: str = "fd"):
     """
     if backend not in BACKENDS:
         raise MrvalveError(f"unknown backend {backend!r}; available: {', '.join(BACKENDS)}")
+    if backend == "femm":
+        from .magnetics.femm import find_femm, solve_femm
+
+        install = find_femm()  # fails here, before any work, when no FEMM is found
+
+        def femm_point(currents, previous=None):
+            return solve_femm(design, list(currents), install=install)
+
+        return femm_point
     return prepare(design.geometry, design.materials, design.settings).solve
 
 

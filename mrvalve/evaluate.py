@@ -1,0 +1,190 @@
+"""Design evaluation: pressure drop, blocking, dynamic range and switching response from a lookup table.
+
+Everything is read from the valve's `Table` (no field solve here): the gap
+|H| profile at each coil state feeds the pressure-drop model, and the coils'
+coupled, saturating flux linkages feed the step response.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import Design
+from .evalspec import CoilState, EvalSpec, eval_spec
+from .geometry.model import fluid_band
+from .hydraulics import Annulus, PressureDrop, field_saturation_flow, pressure_drop
+from .requirements import RequirementResult, check_requirements, score
+from .response import StepResponse, along, step_response, time_constant
+from .tables import Table
+
+
+@dataclass(frozen=True)
+class StateResult:
+    """ΔP(Q) and gap field at one coil state."""
+
+    state: CoilState
+    flows: np.ndarray  # m³/s
+    dp: PressureDrop  # Pa, per flow
+    gap_h_active: float  # A/m, mean over the active segments
+    gap_h_mean: float  # A/m, mean along the whole probe
+    power: float  # W, Σ I²R
+    blocking_dp: float  # Pa at the blocking flow
+    blocking_field_dp: float  # Pa, its field-induced part, integrated along the |H| profile
+    field_dp_uniform: float  # Pa, the same with one mean |H| over the whole probe
+    saturation_flow: float  # m³/s, see hydraulics.field_saturation_flow
+
+
+@dataclass(frozen=True)
+class CoilStep:
+    """Voltage step on one coil (or all): current, gap field and field-induced ΔP against time."""
+
+    name: str  # coil name or "all"
+    voltages: dict[str, float]  # V, the stepped supplies
+    response: StepResponse
+    gap_h: np.ndarray  # A/m along the response
+    field_dp: np.ndarray  # Pa along the response, at the response flow
+    l_over_r: float  # s, secant L/(R+Rs) at the final current
+    times: dict[str, tuple[float, float]]  # signal → (t63, t95), s
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    valve: str
+    annulus: Annulus
+    states: tuple[StateResult, ...]
+    steps: tuple[CoilStep, ...]
+    requirements: tuple[RequirementResult, ...]
+    feasible: bool
+    score: float
+
+    def state(self, name: str) -> StateResult:
+        for s in self.states:
+            if s.state.name == name:
+                return s
+        raise KeyError(name)
+
+    def step(self, name: str) -> CoilStep:
+        for s in self.steps:
+            if s.name == name:
+                return s
+        raise KeyError(name)
+
+
+def gap_annulus(design: Design, extra_length: float = 0.0, probe: str = "gap") -> Annulus:
+    """The annular gap around a probe: width and mean radius from the geometry, length of the probe (m)."""
+    geometry = design.geometry
+    p = next((x for x in geometry.probes if x.name == probe), geometry.probes[0])
+    r_in, r_out = fluid_band(p, geometry, lambda m: design.materials[m].kind == "fluid")
+    return Annulus(gap=r_out - r_in, mean_radius=0.5 * (r_in + r_out), length=p.length + extra_length)
+
+
+def evaluate(design: Design, table: Table, spec: EvalSpec | None = None) -> Evaluation:
+    """Evaluate a design from its lookup table against its configured requirements."""
+    spec = eval_spec(design) if spec is None else spec
+    annulus = gap_annulus(design, spec.hydraulics.extra_length)
+    probe = design.geometry.probes[0].name
+    states = tuple(_state(design, table, spec, annulus, probe, s) for s in spec.states)
+    steps = _steps(design, table, spec, annulus, probe)
+    results = check_requirements(design, spec, states, steps)
+    return Evaluation(
+        valve=design.name,
+        annulus=annulus,
+        states=states,
+        steps=steps,
+        requirements=results,
+        feasible=all(r.passed for r in results),
+        score=score(results),
+    )
+
+
+def _options(spec: EvalSpec) -> dict:
+    hyd, fluid = spec.hydraulics, spec.fluid
+    return {"c": hyd.c, "scale_C": hyd.c_scale, "minor_k": hyd.minor_loss_k, "density": fluid.density}
+
+
+def _drop(spec: EvalSpec, annulus: Annulus, flows, z, h) -> PressureDrop:
+    fluid = spec.fluid
+    return pressure_drop(spec.hydraulics.model, np.atleast_1d(flows), annulus, z, h, fluid.yield_stress,
+                         fluid.viscosity, **_options(spec))
+
+
+def _state(design: Design, table: Table, spec: EvalSpec, annulus: Annulus, probe: str, state: CoilState):
+    z, h = table.profile(probe, state.currents)
+    flows = spec.hydraulics.flows
+    dp = _drop(spec, annulus, flows, z, h)
+    blocking = _drop(spec, annulus, spec.hydraulics.blocking_flow, z, h)
+    mean_h = float(np.trapezoid(h, z) / (z[-1] - z[0])) if len(z) > 1 else float(h[0])
+    uniform = _drop(spec, annulus, spec.hydraulics.blocking_flow, z, np.full_like(h, mean_h))
+    actives = [n for n in table.quantities if n.startswith(f"{probe}.active_H[")]
+    active = np.mean([table.interpolate(n, state.currents) for n in actives]) if actives else float("nan")
+    power = sum(i**2 * c.resistance for i, c in zip(state.currents, design.geometry.coils, strict=True))
+    return StateResult(
+        state=state,
+        flows=flows,
+        dp=dp,
+        gap_h_active=float(active),
+        gap_h_mean=table.interpolate(f"{probe}.mean_H", state.currents),
+        power=float(power),
+        blocking_dp=float(blocking.total[0]),
+        blocking_field_dp=float(blocking.field[0]),
+        field_dp_uniform=float(uniform.field[0]),
+        saturation_flow=float(field_saturation_flow(spec.hydraulics.model, annulus, z, h, spec.fluid.yield_stress,
+                                                    spec.fluid.viscosity, **_options(spec))),
+    )
+
+
+def _steps(design: Design, table: Table, spec: EvalSpec, annulus: Annulus, probe: str) -> tuple[CoilStep, ...]:
+    """Supply steps on each coil alone and on all together.
+
+    A coil that is not switched on stays open-circuit (its driver's switch is
+    off and the flyback diode blocks an induced current of the other sign), so
+    it carries no current and the step runs on the table sliced at 0 A for it.
+    """
+    coils = design.geometry.coils
+    resistance = {c.name: c.resistance for c in coils}
+    source = {c.name: c.source_resistance for c in coils}
+    drives = [(c.name, {c.name: c.supply_voltage}) for c in coils if c.supply_voltage]
+    if len(drives) > 1:
+        drives.append(("all", {name: v for _, d in drives for name, v in d.items()}))
+    out = []
+    for name, voltages in drives:
+        sub = table.slice({c.name: 0.0 for c in coils if c.name not in voltages})
+        keep = sub.coil_names
+        resp = step_response(sub, voltages, resistance={n: resistance[n] for n in keep},
+                             source_resistance={n: source[n] for n in keep})
+        gap_h = _active_field(sub, resp, probe)
+        field_dp = _field_dp_along(sub, resp, spec, annulus, probe)
+        times = {"current": _times_of_driven(resp), "field": resp.times(gap_h), "pressure": resp.times(field_dp)}
+        if name in resistance:
+            final = float(resp.currents[-1, resp.coil_names.index(name)])
+            l_over_r = time_constant(sub, name, final, resistance[name], source[name])
+        else:
+            l_over_r = float("nan")
+        out.append(CoilStep(name, voltages, resp, gap_h, field_dp, l_over_r, times))
+    return tuple(out)
+
+
+def _times_of_driven(resp: StepResponse) -> tuple[float, float]:
+    """63/95 % times of the slowest driven coil's current."""
+    worst = (0.0, 0.0)
+    for name in resp.driven:
+        t = resp.times(resp.currents[:, resp.coil_names.index(name)])
+        worst = (max(worst[0], t[0]), max(worst[1], t[1]))
+    return worst
+
+
+def _active_field(table: Table, resp: StepResponse, probe: str) -> np.ndarray:
+    names = [n for n in table.quantities if n.startswith(f"{probe}.active_H[")] or [f"{probe}.mean_H"]
+    return np.mean([along(table, resp, n) for n in names], axis=0)
+
+
+def _field_dp_along(table: Table, resp: StepResponse, spec: EvalSpec, annulus: Annulus, probe: str) -> np.ndarray:
+    """Field-induced ΔP at the response flow for each sample of the response (Pa)."""
+    out = np.empty(len(resp.t))
+    for k, currents in enumerate(resp.currents):
+        clipped = [float(np.clip(i, a[0], a[-1])) for i, a in zip(currents, table.axes, strict=True)]
+        z, h = table.profile(probe, clipped)
+        out[k] = _drop(spec, annulus, spec.hydraulics.response_flow, z, h).field[0]
+    return out
