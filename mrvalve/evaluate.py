@@ -180,11 +180,22 @@ def _active_field(table: Table, resp: StepResponse, probe: str) -> np.ndarray:
     return np.mean([along(table, resp, n) for n in names], axis=0)
 
 
-def _field_dp_along(table: Table, resp: StepResponse, spec: EvalSpec, annulus: Annulus, probe: str) -> np.ndarray:
-    """Field-induced ΔP at the response flow for each sample of the response (Pa)."""
-    out = np.empty(len(resp.t))
-    for k, currents in enumerate(resp.currents):
-        clipped = [float(np.clip(i, a[0], a[-1])) for i, a in zip(currents, table.axes, strict=True)]
+def _field_dp_along(table: Table, resp: StepResponse, spec: EvalSpec, annulus: Annulus, probe: str,
+                    samples: int = 240) -> np.ndarray:
+    """Field-induced ΔP at the response flow along the response (Pa).
+
+    The pressure model runs on `samples` instants (every solver step early on,
+    evenly spread later) and is interpolated linearly onto all of `resp.t`:
+    the signal is smooth, and this keeps an evaluation well under a second.
+    """
+    t = resp.t
+    pick = np.unique(np.concatenate([
+        np.searchsorted(t, np.geomspace(max(t[1], 1e-9), t[-1], samples // 2)),
+        np.linspace(0, len(t) - 1, samples // 2).astype(int),
+    ]).clip(0, len(t) - 1))
+    values = np.empty(len(pick))
+    for k, idx in enumerate(pick):
+        clipped = [float(np.clip(i, a[0], a[-1])) for i, a in zip(resp.currents[idx], table.axes, strict=True)]
         z, h = table.profile(probe, clipped)
-        out[k] = _drop(spec, annulus, spec.hydraulics.response_flow, z, h).field[0]
-    return out
+        values[k] = _drop(spec, annulus, spec.hydraulics.response_flow, z, h).field[0]
+    return np.interp(t, t[pick], values)

@@ -1,0 +1,128 @@
+"""One design point of a sweep or optimisation: config dict → table (cached) → evaluation → flat row.
+
+This is the unit of work the parallel runners distribute: a plain function of
+plain data (a config dict and a cache folder), so it pickles to any joblib or
+Dask worker. A design that cannot be built (a coil that does not fit, a
+negative wall) is returned as an infeasible row with the reason, not raised.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .config import design_from_dict
+from .errors import MrvalveError
+from .evalreport import evaluation_summary
+from .evaluate import evaluate
+from .solve import point_solver
+from .tables import build_table, load_table, save_table
+
+
+@dataclass(frozen=True)
+class PointResult:
+    """The outcome of one design point: its parameters, flat figures, feasibility and score."""
+
+    params: dict[str, Any]
+    figures: dict[str, float | None] = field(default_factory=dict)
+    feasible: bool = False
+    score: float = -math.inf
+    error: str | None = None  # why the design could not be built or evaluated
+    magnetics_hash: str | None = None
+    table_cached: bool = False
+
+    def row(self) -> dict[str, Any]:
+        """One flat table row: parameters, figures, feasible, score, error."""
+        return {**self.params, **self.figures, "feasible": self.feasible, "score": self.score,
+                "error": self.error or ""}
+
+
+def set_key(raw: dict, path: str, value: Any) -> dict:
+    """Copy of config `raw` with the value at key path `path` (``a.b[2].c``) replaced."""
+    out = copy.deepcopy(raw)
+    parts = re.findall(r"[^.\[\]]+|\[\d+\]", path)
+    if not parts:
+        raise MrvalveError(f"empty key path {path!r}")
+    node: Any = out
+    for part in parts[:-1]:
+        try:
+            node = node[int(part[1:-1])] if part.startswith("[") else node.setdefault(part, {})
+        except (IndexError, TypeError, AttributeError):
+            raise MrvalveError(f"key path {path!r}: {part!r} does not exist in the config") from None
+    last = parts[-1]
+    try:
+        if last.startswith("["):
+            node[int(last[1:-1])] = value
+        else:
+            node[last] = value
+    except (IndexError, TypeError):
+        raise MrvalveError(f"key path {path!r}: {last!r} does not exist in the config") from None
+    return out
+
+
+def with_params(raw: dict, params: dict[str, Any]) -> dict:
+    """The config with every key path in `params` set."""
+    for path, value in params.items():
+        raw = set_key(raw, path, value)
+    return raw
+
+
+def evaluate_point(raw: dict, params: dict[str, Any], cache_dir: str | Path | None = None) -> PointResult:
+    """Build, tabulate (or reuse a cached table), evaluate and score one design.
+
+    `raw` is the base config; `params` maps key paths to this point's values.
+    Tables are cached under ``cache_dir/tables/<magnetics hash>/``, so points
+    that share geometry, coils, materials and current grid are solved once.
+    """
+    try:
+        design = design_from_dict(with_params(raw, params), source="<sweep point>")
+    except MrvalveError as exc:
+        return PointResult(params=params, error=str(exc).replace("<sweep point>: ", ""))
+    try:
+        table, cached = _table(design, cache_dir)
+        data = evaluation_summary(evaluate(design, table))
+    except MrvalveError as exc:
+        return PointResult(params=params, error=str(exc), magnetics_hash=design.magnetics_hash)
+    return PointResult(
+        params=params,
+        figures=flatten_figures(data),
+        feasible=bool(data["feasible"]),
+        score=float(data["score"]),
+        magnetics_hash=design.magnetics_hash,
+        table_cached=cached,
+    )
+
+
+def _table(design, cache_dir):
+    if cache_dir is None:
+        return build_table(design, point_solver(design)), False
+    folder = Path(cache_dir) / "tables" / design.magnetics_hash[:20]
+    if (folder / "table.json").exists():
+        return load_table(folder), True
+    table = build_table(design, point_solver(design))
+    save_table(table, folder)
+    return table, False
+
+
+def flatten_figures(data: dict[str, Any]) -> dict[str, float | None]:
+    """The evaluator's scalar figures as flat columns (config units: bar, kA/m, W, ms, L/s)."""
+    out: dict[str, float | None] = {}
+    for name, s in data["states"].items():
+        out[f"{name}.gap_H_kApm"] = s["gap_H_active_kApm"]
+        out[f"{name}.blocking_dp_bar"] = s["blocking_dp_bar"]
+        out[f"{name}.dp_max_flow_bar"] = s["dp_bar"][-1]
+        out[f"{name}.power_W"] = s["power_W"]
+        out[f"{name}.field_saturation_flow_lps"] = s["field_saturation_flow_lps"]
+    for name, r in data["responses"].items():
+        for key, value in r.items():
+            if key != "voltages_V":
+                out[f"step_{name}.{key}"] = value
+    for k, r in enumerate(data["requirements"]):
+        out[f"req{k}.{r['kind']}.value"] = r["value"]
+        out[f"req{k}.{r['kind']}.margin"] = r["margin"]
+    out["gap_mm"] = data["annulus"]["gap_mm"]
+    return out
