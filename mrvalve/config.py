@@ -31,7 +31,7 @@ from .yamlsource import Section, load_yaml
 
 MM = 1e-3
 _TOP_KEYS = ("name", "description", "geometry", "coils", "probes", "materials", "solver", "tables", "fluid",
-             "hydraulics", "states", "requirements", "notes")
+             "hydraulics", "states", "requirements", "sweep", "optimise", "notes")
 
 
 @dataclass(frozen=True)
