@@ -55,7 +55,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import brentq
 
-from .rheology import THESIS_VISCOSITY, Viscosity, YieldStress
+from .rheology import THESIS_VISCOSITY, Viscosity, YieldStress, _finite, _positive
 
 MODELS: tuple[str, ...] = ("bingham", "grobler", "shear_thinning")
 C_MODES: tuple[str, ...] = ("yang", "exact")
@@ -68,23 +68,6 @@ EXACT_C_HIGH_FLOW: float = 3.0  # exact Bingham: c → 3 as the yield term becom
 
 # ---------------------------------------------------------------------------
 # validation helpers
-
-
-def _finite(value: object, name: str) -> float:
-    try:
-        x = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: must be a number (got {value!r})") from None
-    if not math.isfinite(x):
-        raise ValueError(f"{name}: must be finite (got {x})")
-    return x
-
-
-def _positive(value: object, name: str) -> float:
-    x = _finite(value, name)
-    if x <= 0.0:
-        raise ValueError(f"{name}: must be positive (got {x})")
-    return x
 
 
 def _flows(q: ArrayLike) -> np.ndarray:

@@ -86,6 +86,17 @@ def evaluation_plots(evaluation, spec, folder: str | Path) -> list[Path]:
     return paths
 
 
+def _finish(plt, fig, axes, path: Path) -> Path:
+    """Grid and legend on every axis, then save (130 dpi) and close."""
+    for a in axes:
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
 def _dp_q_plot(plt, ev, spec, path: Path) -> Path:
     fig, ax = plt.subplots(figsize=(8, 5.5))
     for s in ev.states:
@@ -103,12 +114,7 @@ def _dp_q_plot(plt, ev, spec, path: Path) -> Path:
     ax.set_xlabel("flow Q (L/s)")
     ax.set_ylabel("pressure drop ΔP (bar)")
     ax.set_title(f"{ev.valve}: ΔP–Q per coil state ({spec.hydraulics.model} model)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return _finish(plt, fig, [ax], path)
 
 
 def _step_plot(plt, ev, path: Path) -> Path:
@@ -127,13 +133,7 @@ def _step_plot(plt, ev, path: Path) -> Path:
     a3.set_ylabel("field-induced ΔP (bar)")
     a3.set_xlabel("time after the supply step (ms); dotted: secant L/R")
     a1.set_title(f"{ev.valve}: voltage-step response (nonlinear, coupled λ(i) from the table)")
-    for a in (a1, a2, a3):
-        a.grid(alpha=0.3)
-        a.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return _finish(plt, fig, [a1, a2, a3], path)
 
 
 def _yield_plot(plt, ev, spec, path: Path) -> Path:
@@ -148,9 +148,4 @@ def _yield_plot(plt, ev, spec, path: Path) -> Path:
     ax.set_xlabel("gap |H| over the poles (kA/m)")
     ax.set_ylabel("yield stress τy (kPa)")
     ax.set_title(f"{ev.valve}: operating points on the fluid's τy–H curve")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return _finish(plt, fig, [ax], path)
