@@ -23,16 +23,7 @@ def _main() -> None:
 
 
 def _parse_currents(items: list[str]) -> dict[str, float]:
-    out = {}
-    for item in items:
-        name, sep, value = item.partition("=")
-        try:
-            if not sep or not name:
-                raise ValueError
-            out[name.strip()] = float(value)
-        except ValueError:
-            raise MrvalveError(f"--current {item!r}: expected COIL=AMPS, e.g. --current small=0.6") from None
-    return out
+    return _parse_pairs(items, "--current", "COIL=AMPS, e.g. --current small=0.6")
 
 
 def _fail(exc: MrvalveError) -> None:
@@ -127,6 +118,125 @@ def _progress(label: str) -> Iterator[Callable[[int, int], None]]:
         yield advance
 
 
+@app.command()
+def sweep(
+    config: Annotated[Path, typer.Argument(help="valve config with a sweep: section (YAML)")],
+    jobs: Annotated[int, typer.Option(help="local worker processes (-1: every core)")] = 1,
+    cluster: Annotated[str | None, typer.Option(help="an existing Dask scheduler, e.g. tcp://host:8786")] = None,
+    out: Annotated[Path | None, typer.Option(help="output folder (default results/sweeps/<config name>)")] = None,
+    resume: Annotated[bool, typer.Option("--resume", help="keep finished points of an interrupted run")] = False,
+    plot: Annotated[bool, typer.Option("--plot", help="draw the trade-off with the Pareto front")] = False,
+) -> None:
+    """Evaluate a grid or sample of designs in parallel; each finished point is saved at once."""
+    from .sweep import run_sweep
+    from .sweepplots import sweep_plot
+
+    folder = out if out is not None else Path("results") / "sweeps" / config.stem
+    try:
+        with _progress("sweep points") as advance:
+            result = run_sweep(config, folder, jobs=jobs, cluster=cluster, resume=resume, progress=advance)
+        if plot:
+            typer.echo(f"trade-off plot: {sweep_plot(result, folder / 'tradeoff.png')}")
+    except MrvalveError as exc:
+        _fail(exc)
+    typer.echo(result.summary())
+
+
+@app.command()
+def optimise(
+    config: Annotated[Path, typer.Argument(help="valve config with an optimise: section (YAML)")],
+    coils: Annotated[int, typer.Option(help="number of independently driven coils")] = 2,
+    budget: Annotated[int, typer.Option(help="total design evaluations")] = 200,
+    seed: Annotated[int, typer.Option(help="random seed (same seed, same result)")] = 0,
+    jobs: Annotated[int, typer.Option(help="local worker processes (-1: every core)")] = 1,
+    cluster: Annotated[str | None, typer.Option(help="an existing Dask scheduler, e.g. tcp://host:8786")] = None,
+    out: Annotated[Path | None, typer.Option(help="output folder (default results/optimise/<name>_<N>coil)")] = None,
+) -> None:
+    """Search the design variables for N coils under the config's requirements; write the best config."""
+    from .optimise import run_optimisation
+
+    folder = out if out is not None else Path("results") / "optimise" / f"{config.stem}_{coils}coil"
+    try:
+        with _progress("evaluations") as advance:
+            result = run_optimisation(config, coils, folder, budget=budget, seed=seed, jobs=jobs, cluster=cluster,
+                                      progress=advance)
+    except MrvalveError as exc:
+        _fail(exc)
+    verdict = "feasible" if result.feasible else "NO feasible design within the bounds"
+    typer.echo(f"{result.method}, {result.n_evaluations} evaluations in {result.wall_time:.0f} s: {verdict}")
+    if result.binding is not None:
+        typer.echo(f"binding requirement: {result.binding} (margin {result.binding_margin:+.1%})")
+    typer.echo(f"best design: {', '.join(f'{k} = {v}' for k, v in result.best_params.items())}")
+    typer.echo(f"written: {', '.join(sorted(result.files.values()))}")
+
+
+@app.command()
+def transient(
+    config: Annotated[Path, typer.Argument(help="valve config (YAML)")],
+    step: Annotated[list[str], typer.Option("--step", help="COIL=VOLTS switched on at t = 0; repeatable")],
+    duration: Annotated[float, typer.Option(help="length of the run (s)")] = 0.5,
+    steps: Annotated[int, typer.Option(help="time steps (geometric, from 1 µs)")] = 120,
+    switch_off: Annotated[bool, typer.Option("--switch-off", help="then switch off through the flyback "
+                                                                   "diodes for as long again")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="print one JSON object instead of text")] = False,
+    plot: Annotated[Path | None, typer.Option(help="current, gap |H| and field ΔP against time (PNG)")] = None,
+    csv: Annotated[Path | None, typer.Option(help="the time series as CSV")] = None,
+) -> None:
+    """Voltage-driven coils with eddy currents in the solid steel (implicit BDF2 time stepping)."""
+    from .magnetics.transient import SwitchOff, simulate_step, write_csv
+    from .transientplots import plot_transient
+
+    try:
+        design = load_design(config)
+        voltages = _parse_pairs(step, "--step", "COIL=VOLTS, e.g. --step small=12")
+        off = SwitchOff(mode="diode") if switch_off else None
+        result = simulate_step(design, voltages, duration, steps=steps, switch_off=off)
+    except MrvalveError as exc:
+        _fail(exc)
+    data = {
+        "valve": result.valve,
+        "voltages_V": voltages,
+        "times_ms": {k: [None if v != v else v * 1e3 for v in pair] for k, pair in result.times.items()},
+        "off_times_ms": {k: [None if v != v else v * 1e3 for v in pair] for k, pair in result.off_times.items()},
+        "L_over_R_ms": {k: v * 1e3 for k, v in result.l_over_r.items()},
+        "steady_currents_A": dict(zip(result.coil_names, map(float, result.steady_currents), strict=True)),
+        "steady_gap_H_kApm": result.steady_gap_h / 1e3,
+        "energy_imbalance": result.energy.imbalance,
+        "steps": result.steps,
+        "newton_iterations": result.newton_iterations,
+        "wall_time_s": result.wall_time,
+    }
+    if as_json:
+        json.dump(data, sys.stdout)
+        sys.stdout.write("\n")
+    else:
+        typer.echo(f"{result.valve}: switch-on of {', '.join(f'{k} at {v:g} V' for k, v in voltages.items())}, "
+                   f"{result.steps} steps in {result.wall_time:.1f} s")
+        for key, (t63, t95) in data["times_ms"].items():
+            fmt = [("–" if v is None else f"{v:.2f}") for v in (t63, t95)]
+            typer.echo(f"  {key:<16} t63 {fmt[0]:>9} ms   t95 {fmt[1]:>9} ms")
+        for coil, lr in data["L_over_R_ms"].items():
+            typer.echo(f"  static L/R of {coil}: {lr:.2f} ms")
+        typer.echo(f"  energy balance: {data['energy_imbalance']:.1e} of the source energy")
+    if csv is not None:
+        write_csv(result, csv)
+    if plot is not None:
+        plot_transient(result, plot)
+
+
+def _parse_pairs(items: list[str], option: str, hint: str) -> dict[str, float]:
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        try:
+            if not sep or not name:
+                raise ValueError
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise MrvalveError(f"{option} {item!r}: expected {hint}") from None
+    return out
+
+
 @app.command("femm-lua")
 def femm_lua(
     config: Annotated[Path, typer.Argument(help="valve config (YAML)")],
@@ -156,6 +266,8 @@ def evaluate(
                                                      "built when absent or stale)")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="print one JSON object instead of text")] = False,
     plot: Annotated[Path | None, typer.Option(help="folder for ΔP–Q, step-response and τy–H plots")] = None,
+    response: Annotated[str, typer.Option(help="step response: lumped (λ(i) from the table) or transient "
+                                               "(eddy currents in the steel)")] = "lumped",
 ) -> None:
     """Pressure drop, blocking, dynamic range and switching response, scored against the requirements."""
     from .evalreport import evaluation_summary, evaluation_text
@@ -167,7 +279,7 @@ def evaluate(
         design = load_design(config)
         spec = eval_spec(design)
         lookup = _table_for(design, table)
-        result = run_evaluation(design, lookup, spec)
+        result = run_evaluation(design, lookup, spec, response=response)
     except MrvalveError as exc:
         _fail(exc)
     data = evaluation_summary(result)

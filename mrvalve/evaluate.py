@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import Design
+from .errors import MrvalveError
 from .evalspec import CoilState, EvalSpec, eval_spec
 from .geometry.model import fluid_band
 from .hydraulics import Annulus, PressureDrop, field_saturation_flow, pressure_drop
@@ -80,13 +81,25 @@ def gap_annulus(design: Design, extra_length: float = 0.0, probe: str = "gap") -
     return Annulus(gap=r_out - r_in, mean_radius=0.5 * (r_in + r_out), length=p.length + extra_length)
 
 
-def evaluate(design: Design, table: Table, spec: EvalSpec | None = None) -> Evaluation:
-    """Evaluate a design from its lookup table against its configured requirements."""
+RESPONSE_MODELS = ("lumped", "transient")
+TRANSIENT_DURATION = 2.0  # s, long enough for the large coil's eddy-current tail
+
+
+def evaluate(design: Design, table: Table, spec: EvalSpec | None = None, response: str = "lumped") -> Evaluation:
+    """Evaluate a design from its lookup table against its configured requirements.
+
+    `response` ``lumped`` integrates the coils' λ(i) from the table;
+    ``transient`` runs the eddy-current solver (magnetics/transient.py) for
+    each supply step instead, so solid-steel eddy currents are in.
+    """
+    if response not in RESPONSE_MODELS:
+        raise MrvalveError(f"unknown response model {response!r}; choose {' or '.join(RESPONSE_MODELS)}")
     spec = eval_spec(design) if spec is None else spec
     annulus = gap_annulus(design, spec.hydraulics.extra_length)
     probe = design.geometry.probes[0].name
     states = tuple(_state(design, table, spec, annulus, probe, s) for s in spec.states)
-    steps = _steps(design, table, spec, annulus, probe)
+    lumped = response == "lumped"
+    steps = _steps(design, table, spec, annulus, probe) if lumped else _transient_steps(design, spec)
     results = check_requirements(design, spec, states, steps)
     return Evaluation(
         valve=design.name,
@@ -145,11 +158,8 @@ def _steps(design: Design, table: Table, spec: EvalSpec, annulus: Annulus, probe
     coils = design.geometry.coils
     resistance = {c.name: c.resistance for c in coils}
     source = {c.name: c.source_resistance for c in coils}
-    drives = [(c.name, {c.name: c.supply_voltage}) for c in coils if c.supply_voltage]
-    if len(drives) > 1:
-        drives.append(("all", {name: v for _, d in drives for name, v in d.items()}))
     out = []
-    for name, voltages in drives:
+    for name, voltages in _drives(design):
         sub = table.slice({c.name: 0.0 for c in coils if c.name not in voltages})
         keep = sub.coil_names
         resp = step_response(sub, voltages, resistance={n: resistance[n] for n in keep},
@@ -163,6 +173,33 @@ def _steps(design: Design, table: Table, spec: EvalSpec, annulus: Annulus, probe
         else:
             l_over_r = float("nan")
         out.append(CoilStep(name, voltages, resp, gap_h, field_dp, l_over_r, times))
+    return tuple(out)
+
+
+def _drives(design: Design) -> list[tuple[str, dict[str, float]]]:
+    """Each coil's supply step alone, then all of them together."""
+    drives = [(c.name, {c.name: c.supply_voltage}) for c in design.geometry.coils if c.supply_voltage]
+    if len(drives) > 1:
+        drives.append(("all", {name: v for _, d in drives for name, v in d.items()}))
+    return drives
+
+
+def _transient_steps(design: Design, spec: EvalSpec) -> tuple[CoilStep, ...]:
+    """Supply steps through the eddy-current solver; idle coils sit behind their flyback diodes."""
+    from .magnetics.transient import transient_model
+
+    model = transient_model(design)
+    out = []
+    for name, voltages in _drives(design):
+        tr = model.step(voltages, TRANSIENT_DURATION, flow=spec.hydraulics.response_flow, idle="diode")
+        currents = [tr.times[f"current.{c}"] for c in tr.driven]
+        times = {
+            "current": (max(t[0] for t in currents), max(t[1] for t in currents)),
+            "field": tr.times["field"],
+            "pressure": tr.times["pressure"],
+        }
+        out.append(CoilStep(name, voltages, tr.step_response(), tr.gap_h_active, tr.field_dp,
+                            tr.l_over_r.get(name, float("nan")), times))
     return tuple(out)
 
 

@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 
 from mrvalve.cli import app
 from mrvalve.config import design_from_dict, load_design
-from mrvalve.errors import ConfigError
+from mrvalve.errors import ConfigError, MrvalveError
 from mrvalve.evalspec import eval_spec
 from mrvalve.evaluate import evaluate, gap_annulus
 from mrvalve.hydraulics import viscous_drop
@@ -164,3 +164,16 @@ def test_cli_evaluate_json_and_plots(tmp_path):
     assert {p.name for p in tmp_path.iterdir()} == {"dp_q.png", "step_response.png", "yield_stress.png"}
     text = runner.invoke(app, ["evaluate", DUAL])
     assert text.exit_code == 0 and "feasible: no" in text.stdout
+
+
+def test_transient_response_option_shows_the_eddy_current_lag(dual):
+    """--response transient: with eddy currents in the solid steel (and the closed aluminium spacer ring)
+    the small coil's current jumps within a millisecond while its gap field takes far longer."""
+    design, lumped = dual
+    ev = evaluate(design, load_table("results/dual_coil_051"), response="transient")
+    current_t63 = ev.step("small").times["current"][0]
+    field_t63 = ev.step("small").times["field"][0]
+    assert current_t63 < 1e-3 < field_t63
+    assert field_t63 > 5 * lumped.step("small").times["field"][0]
+    with pytest.raises(MrvalveError, match="unknown response model"):
+        evaluate(design, load_table("results/dual_coil_051"), response="fast")

@@ -138,3 +138,22 @@ def expand(system: CellSystem, psi_free: np.ndarray) -> np.ndarray:
     full = np.zeros(len(system.grid.r) * len(system.grid.z))
     full[system.free] = psi_free
     return full
+
+
+def eddy_mass(grid: Grid) -> np.ndarray:
+    """Per-cell 4×4 eddy-current "mass" matrices per unit conductivity (m), (nc, 4, 4).
+
+    With ψ bilinear in (s, z) as for G, ψ̇_cᵀ·M_c·ψ̇_c = ∫_cell (ψ̇/r)² dV
+    = π∫∫ ψ̇²/s ds dz, so σ_c·M_c is the cell's share of ∫σ·Ȧφ²dV (the eddy
+    Joule power) and σ_c·M_c·ψ̇_c its share of the induced-current load.
+    Same node order (a + 2b) and cell order as `cell_system`.
+    """
+    r, z = grid.r, grid.z
+    nr, nz = len(r), len(z)
+    ii, jj = np.meshgrid(np.arange(nr - 1), np.arange(nz - 1))
+    ii, jj = ii.ravel(), jj.ravel()
+    dz = z[jj + 1] - z[jj]
+    mass = np.array([[1.0 / 3.0, 1.0 / 6.0], [1.0 / 6.0, 1.0 / 3.0]])
+    mz = dz[:, None, None] * mass[None]
+    msw = np.pi * _weighted_mass_s(r[ii] ** 2, r[ii + 1] ** 2)
+    return np.einsum("cbd,cae->cbade", mz, msw).reshape(-1, 4, 4)
