@@ -97,12 +97,13 @@ def main() -> None:
 
 
 def _scaling(full: dict[str, float], single: dict[str, float], jobs: list[int]) -> None:
-    """Rows ×4 at fixed geometries against what 100 distinct geometries would cost."""
+    """Rows ×4 at fixed geometries, and what 100 distinct geometries would cost by the per-point split."""
     print(f"rows ×4 with the same 25 geometries (jobs={jobs[0]}): time ×{full['wall'] / single['wall']:.2f}")
     if full["t_table"] == full["t_table"]:  # not NaN
-        distinct = 100 * (full["t_table"] + full["t_eval"])
-        print(f"100 distinct geometries would take about {distinct:.0f} s at jobs={jobs[0]} "
-              f"(100 × (table + evaluation)); the 25-geometry sweep took {full['wall']:.0f} s")
+        done = 25 * full["t_table"] + 100 * full["t_eval"]  # the work of this sweep, s
+        distinct = 100 * (full["t_table"] + full["t_eval"])  # 100 rows, 100 tables
+        print(f"100 distinct geometries would take about {full['wall'] * distinct / done:.0f} s at jobs={jobs[0]} "
+              f"(×{distinct / done:.2f} the work); this sweep took {full['wall']:.0f} s")
 
 
 if __name__ == "__main__":

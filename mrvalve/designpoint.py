@@ -82,6 +82,8 @@ def evaluate_point(raw: dict, params: dict[str, Any], cache_dir: str | Path | No
         design = design_from_dict(with_params(raw, params), source="<sweep point>")
     except MrvalveError as exc:
         return PointResult(params=params, error=str(exc).replace("<sweep point>: ", ""))
+    except (TypeError, ValueError) as exc:  # a swept value of the wrong shape, e.g. a mapping for a number
+        return PointResult(params=params, error=f"cannot build the design from {params}: {exc}")
     try:
         table, cached = _table(design, cache_dir)
         data = evaluation_summary(evaluate(design, table))

@@ -64,7 +64,7 @@ class SweepResult:
         """One paragraph for the terminal."""
         resumed = f" ({self.n_skipped} from an earlier run)" if self.n_skipped else ""
         return (f"{self.n_points} design points{resumed}: {self.n_feasible} feasible, "
-                f"{self.n_failed} not buildable; lookup tables built {self.tables_built}, "
+                f"{self.n_failed} failed (see the error column); lookup tables built {self.tables_built}, "
                 f"reused {self.tables_reused}; {self.wall_time:.1f} s.\n"
                 f"Results in {self.out_dir / 'sweep.csv'} (and .parquet); "
                 f"best designs in {self.out_dir / 'best'}.")
