@@ -154,6 +154,7 @@ def optimise(
 ) -> None:
     """Search the design variables for N coils under the config's requirements; write the best config."""
     from .optimise import run_optimisation
+    from .optreport import summary_text
 
     folder = out if out is not None else Path("results") / "optimise" / f"{config.stem}_{coils}coil"
     try:
@@ -162,12 +163,7 @@ def optimise(
                                       progress=advance)
     except MrvalveError as exc:
         _fail(exc)
-    verdict = "feasible" if result.feasible else "NO feasible design within the bounds"
-    typer.echo(f"{result.method}, {result.n_evaluations} evaluations in {result.wall_time:.0f} s: {verdict}")
-    if result.binding is not None:
-        typer.echo(f"binding requirement: {result.binding} (margin {result.binding_margin:+.1%})")
-    typer.echo(f"best design: {', '.join(f'{k} = {v}' for k, v in result.best_params.items())}")
-    typer.echo(f"written: {', '.join(sorted(result.files.values()))}")
+    typer.echo(summary_text(result))
 
 
 @app.command()

@@ -106,7 +106,7 @@ class FdModel:
             probes=probes,
             saturation=self._saturation(result.b2),
             solver=info,
-            field=FieldMap(self.grid.r, self.grid.z, psi, np.sqrt(result.b2).reshape(nz - 1, nr - 1)),
+            field=FieldMap(self.grid.r, self.grid.z, psi, np.sqrt(np.maximum(result.b2, 0.0)).reshape(nz - 1, nr - 1)),
             state=WarmStart(result.psi_free, result.tangent.lu),
         )
 
