@@ -22,7 +22,6 @@ from __future__ import annotations
 import datetime as _dt
 import json
 import math
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -38,6 +37,7 @@ from . import __version__
 from .config import config_hash, magnetics_hash
 from .designpoint import PointResult, evaluate_point, with_params
 from .errors import MrvalveError
+from .fileio import atomic_write, atomic_write_text
 from .parallel import parallel_map
 from .sweepspec import SweepPlan, load_sweep, point_id
 
@@ -156,7 +156,7 @@ def _compute(base: dict, todo: list[dict], cache: Path, where: tuple[int, str | 
     for batch in _phases(base, todo, cache):
         for _, (result, seconds) in parallel_map(fn, batch, *where):
             record = _record(result, seconds, base_hash)
-            _write_atomic(folder / f"{record['id']}.json", json.dumps(record, indent=1))
+            atomic_write_text(folder / f"{record['id']}.json", json.dumps(record, indent=1))
             done[record["id"]] = record
             if progress is not None:
                 progress(len(done), len(todo))
@@ -196,13 +196,6 @@ def _record(result: PointResult, seconds: tuple[float, float], base_hash: str) -
     }
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    """Write via a temporary file and os.replace, so a reader never sees half a file."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
-
-
 # -- the table ----------------------------------------------------------------------------------
 def sweep_table(records: list[dict], parameters: list[str]) -> pd.DataFrame:
     """One row per point record: id, parameters, figures (NaN where absent), feasible, score, error."""
@@ -228,9 +221,7 @@ def _write_frame(df: pd.DataFrame, out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     for name, write in (("sweep.csv", lambda p: df.to_csv(p, index=False)),
                         ("sweep.parquet", lambda p: df.to_parquet(p, index=False))):
-        tmp = out / f".{name}.{os.getpid()}.tmp"
-        write(tmp)
-        os.replace(tmp, out / name)
+        atomic_write(out / name, write)
 
 
 # -- the best designs ---------------------------------------------------------------------------
@@ -261,7 +252,7 @@ def write_best(plan: SweepPlan, df: pd.DataFrame, params: dict[str, dict], folde
         text = _best_header(plan, row, params[row["id"]], rank, feasible) + yaml.safe_dump(
             config, sort_keys=False, allow_unicode=True)
         path = folder / f"{rank}_{row['id']}.yaml"
-        _write_atomic(path, text)
+        atomic_write_text(path, text)
         paths.append(path)
     return paths
 
@@ -310,7 +301,7 @@ def _write_meta(plan: SweepPlan, result: SweepResult, out: Path, run: dict) -> N
         "tables": {"built": result.tables_built, "reused": result.tables_reused, "cache": run["cache"]},
         "best": [p.name for p in result.best_files],
     }
-    _write_atomic(out / "sweep_meta.yaml", yaml.safe_dump(meta, sort_keys=False, allow_unicode=True))
+    atomic_write_text(out / "sweep_meta.yaml", yaml.safe_dump(meta, sort_keys=False, allow_unicode=True))
 
 
 # -- Pareto front -------------------------------------------------------------------------------

@@ -23,7 +23,6 @@ import csv
 import datetime as _dt
 import itertools
 import json
-import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -35,6 +34,7 @@ from scipy.interpolate import RegularGridInterpolator
 from . import __version__
 from .config import Design
 from .errors import MrvalveError
+from .fileio import atomic_write, atomic_write_text
 from .magnetics.solution import FieldSolution
 from .yamlsource import Section, _Source
 
@@ -261,7 +261,8 @@ def _meta(design: Design, backend: str) -> dict:
 
 # -- files -----------------------------------------------------------------------------------
 def save_table(table: Table, folder: str | Path) -> Path:
-    """Write the table's CSV, JSON and metadata files into `folder` (atomically, file by file)."""
+    """Write the table's CSV, JSON and metadata files into `folder` (atomically, file by file, with
+    temporary names unique to the process, so parallel workers caching the same table cannot clash)."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     grid = [tuple(float(table.axes[k][i]) for k, i in enumerate(idx)) for idx in np.ndindex(*table.shape)]
@@ -281,25 +282,20 @@ def save_table(table: Table, folder: str | Path) -> Path:
         "quantities": {n: table.quantities[n].tolist() for n in names},
         "profiles": {p: {"z_m": z.tolist(), "H_Apm": h.tolist()} for p, (z, h) in table.profiles.items()},
     }
-    _atomic_write(folder / "table.json", json.dumps(data, indent=1))
-    _atomic_write(folder / "meta.yaml", yaml.safe_dump(table.meta, sort_keys=False))
+    atomic_write_text(folder / "table.json", json.dumps(data, indent=1))
+    atomic_write_text(folder / "meta.yaml", yaml.safe_dump(table.meta, sort_keys=False))
     return folder
 
 
 def _write_csv(path: Path, header: list[str], rows: list[list[float]]) -> None:
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    with tmp.open("w", newline="", encoding="utf-8") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(header)
-        for row in rows:
-            writer.writerow([f"{float(v):.10g}" for v in row])
-    os.replace(tmp, path)
+    def write(tmp: Path) -> None:
+        with tmp.open("w", newline="", encoding="utf-8") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(header)
+            for row in rows:
+                writer.writerow([f"{float(v):.10g}" for v in row])
 
-
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
+    atomic_write(path, write)
 
 
 def load_table(folder: str | Path) -> Table:
