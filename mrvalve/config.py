@@ -60,9 +60,9 @@ def load_design(path: str | Path) -> Design:
 
 def design_from_dict(raw: dict, source: str = "<dict>") -> Design:
     """Validate a config given as a dict (as `load_design` does for a file)."""
-    from .yamlsource import _Source
+    from .yamlsource import Source
 
-    return _design(Section(copy.deepcopy(raw), "", _Source(source)), source)
+    return _design(Section(copy.deepcopy(raw), "", Source(source)), source)
 
 
 def config_hash(raw: dict) -> str:

@@ -32,7 +32,7 @@ import numpy as np
 
 from .config import Design
 from .rheology import YieldStress
-from .yamlsource import Section, _Source
+from .yamlsource import Section, Source
 
 LPS = 1e-3  # m³/s per L/s
 BAR = 1e5  # Pa
@@ -100,7 +100,7 @@ class EvalSpec:
 
 def eval_spec(design: Design) -> EvalSpec:
     """Validate the evaluator's sections of a design's config."""
-    root = Section(design.raw, "", _Source(design.source))
+    root = Section(design.raw, "", Source(design.source))
     fluid_material = _gap_fluid(design)
     states = _states(root, design)
     return EvalSpec(

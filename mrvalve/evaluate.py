@@ -117,7 +117,7 @@ def _options(spec: EvalSpec) -> dict:
     return {"c": hyd.c, "scale_C": hyd.c_scale, "minor_k": hyd.minor_loss_k, "density": fluid.density}
 
 
-def _drop(spec: EvalSpec, annulus: Annulus, flows, z, h) -> PressureDrop:
+def pressure_drop_for(spec: EvalSpec, annulus: Annulus, flows, z, h) -> PressureDrop:
     fluid = spec.fluid
     return pressure_drop(spec.hydraulics.model, np.atleast_1d(flows), annulus, z, h, fluid.yield_stress,
                          fluid.viscosity, **_options(spec))
@@ -126,10 +126,10 @@ def _drop(spec: EvalSpec, annulus: Annulus, flows, z, h) -> PressureDrop:
 def _state(design: Design, table: Table, spec: EvalSpec, annulus: Annulus, probe: str, state: CoilState):
     z, h = table.profile(probe, state.currents)
     flows = spec.hydraulics.flows
-    dp = _drop(spec, annulus, flows, z, h)
-    blocking = _drop(spec, annulus, spec.hydraulics.blocking_flow, z, h)
+    dp = pressure_drop_for(spec, annulus, flows, z, h)
+    blocking = pressure_drop_for(spec, annulus, spec.hydraulics.blocking_flow, z, h)
     mean_h = float(np.trapezoid(h, z) / (z[-1] - z[0])) if len(z) > 1 else float(h[0])
-    uniform = _drop(spec, annulus, spec.hydraulics.blocking_flow, z, np.full_like(h, mean_h))
+    uniform = pressure_drop_for(spec, annulus, spec.hydraulics.blocking_flow, z, np.full_like(h, mean_h))
     actives = [n for n in table.quantities if n.startswith(f"{probe}.active_H[")]
     active = np.mean([table.interpolate(n, state.currents) for n in actives]) if actives else float("nan")
     power = sum(i**2 * c.resistance for i, c in zip(state.currents, design.geometry.coils, strict=True))
@@ -234,5 +234,5 @@ def _field_dp_along(table: Table, resp: StepResponse, spec: EvalSpec, annulus: A
     for k, idx in enumerate(pick):
         clipped = [float(np.clip(i, a[0], a[-1])) for i, a in zip(resp.currents[idx], table.axes, strict=True)]
         z, h = table.profile(probe, clipped)
-        values[k] = _drop(spec, annulus, spec.hydraulics.response_flow, z, h).field[0]
+        values[k] = pressure_drop_for(spec, annulus, spec.hydraulics.response_flow, z, h).field[0]
     return np.interp(t, t[pick], values)

@@ -16,6 +16,7 @@ from typing import Any
 import yaml
 
 from .optimise import OptimisationResult, Study, best_config
+from .plots import pyplot
 
 _METHOD = {"differential_evolution": "differential evolution (scipy)", "nsga2": "NSGA-II (pymoo)"}
 
@@ -213,18 +214,9 @@ def _cell(x: float | None) -> str:
 
 
 # -- plots ---------------------------------------------------------------------------------------
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def convergence_plot(result: OptimisationResult, path: Path) -> Path:
     """Each evaluation's score (feasible / infeasible) and the best score so far, against evaluations."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4))
     for feasible, colour, label in ((True, "tab:green", "feasible"), (False, "0.6", "infeasible")):
         pts = [(k, max(r.score, -1.0)) for k, r in enumerate(result.evaluations, 1)
@@ -247,7 +239,7 @@ def convergence_plot(result: OptimisationResult, path: Path) -> Path:
 
 def pareto_plot(result: OptimisationResult, study: Study, path: Path) -> Path:
     """The first two objectives of every feasible evaluation, with the Pareto set marked."""
-    plt = _pyplot()
+    plt = pyplot()
     a, b = study.spec.objectives[:2]
     fig, ax = plt.subplots(figsize=(6, 4.5))
     pts = [(r.figures.get(a.column, r.score), r.figures.get(b.column, r.score)) for r in result.evaluations

@@ -11,7 +11,7 @@ from .geometry.model import Geometry
 from .magnetics.solution import FieldSolution
 
 
-def _pyplot():
+def pyplot():
     import matplotlib
 
     matplotlib.use("Agg")
@@ -28,7 +28,7 @@ def field_map(geometry: Geometry, solution: FieldSolution, path: str | Path, zoo
     """
     if solution.field is None:
         raise ValueError("this solution carries no field map (backend without grid output)")
-    plt = _pyplot()
+    plt = pyplot()
     fm = solution.field
     fig, (ax, axp) = plt.subplots(1, 2, figsize=(12, 7), gridspec_kw={"width_ratios": [1.25, 1]})
     r_mm, z_mm = fm.r * 1e3, fm.z * 1e3
@@ -76,7 +76,7 @@ def field_map(geometry: Geometry, solution: FieldSolution, path: str | Path, zoo
 
 def evaluation_plots(evaluation, spec, folder: str | Path) -> list[Path]:
     """ΔP–Q curves with the target band, step responses, and operating points on τy–H (PNG files)."""
-    plt = _pyplot()
+    plt = pyplot()
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     paths = [_dp_q_plot(plt, evaluation, spec, folder / "dp_q.png"),
@@ -86,7 +86,7 @@ def evaluation_plots(evaluation, spec, folder: str | Path) -> list[Path]:
     return paths
 
 
-def _finish(plt, fig, axes, path: Path) -> Path:
+def finish_figure(plt, fig, axes, path: Path) -> Path:
     """Grid and legend on every axis, then save (130 dpi) and close."""
     for a in axes:
         a.grid(alpha=0.3)
@@ -114,7 +114,7 @@ def _dp_q_plot(plt, ev, spec, path: Path) -> Path:
     ax.set_xlabel("flow Q (L/s)")
     ax.set_ylabel("pressure drop ΔP (bar)")
     ax.set_title(f"{ev.valve}: ΔP–Q per coil state ({spec.hydraulics.model} model)")
-    return _finish(plt, fig, [ax], path)
+    return finish_figure(plt, fig, [ax], path)
 
 
 def _step_plot(plt, ev, path: Path) -> Path:
@@ -133,7 +133,7 @@ def _step_plot(plt, ev, path: Path) -> Path:
     a3.set_ylabel("field-induced ΔP (bar)")
     a3.set_xlabel("time after the supply step (ms); dotted: secant L/R")
     a1.set_title(f"{ev.valve}: voltage-step response (nonlinear, coupled λ(i) from the table)")
-    return _finish(plt, fig, [a1, a2, a3], path)
+    return finish_figure(plt, fig, [a1, a2, a3], path)
 
 
 def _yield_plot(plt, ev, spec, path: Path) -> Path:
@@ -148,4 +148,4 @@ def _yield_plot(plt, ev, spec, path: Path) -> Path:
     ax.set_xlabel("gap |H| over the poles (kA/m)")
     ax.set_ylabel("yield stress τy (kPa)")
     ax.set_title(f"{ev.valve}: operating points on the fluid's τy–H curve")
-    return _finish(plt, fig, [ax], path)
+    return finish_figure(plt, fig, [ax], path)

@@ -36,7 +36,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import OptimizeResult  # what solve_ivp returns
 
 from .errors import MrvalveError
-from .tables import Table, _interpolator
+from .tables import Table, grid_interpolator
 
 LEVELS = (1.0 - math.exp(-1.0), 0.95)  # 63.2 % and 95 % of the change
 SETTLE_RTOL = 1e-6  # settled: every current within this × the current scale of its steady value
@@ -88,7 +88,7 @@ class StepResponse:
         if change == 0.0:
             return tuple(math.nan for _ in levels)
         progress = (s - s[0]) / change
-        return tuple(_first_crossing(self.t, progress, level) for level in levels)
+        return tuple(first_crossing(self.t, progress, level) for level in levels)
 
 
 def _require_settled(t: np.ndarray, s: np.ndarray) -> None:
@@ -101,7 +101,7 @@ def _require_settled(t: np.ndarray, s: np.ndarray) -> None:
         )
 
 
-def _first_crossing(t: np.ndarray, progress: np.ndarray, level: float) -> float:
+def first_crossing(t: np.ndarray, progress: np.ndarray, level: float) -> float:
     reached = np.nonzero(progress >= level)[0]
     if len(reached) == 0:
         return math.nan
@@ -267,7 +267,7 @@ def _inductance_function(table: Table) -> InductanceFn:
         for b in range(a + 1, n):
             mutual = _mutual(table, names[a], names[b])
             stack[..., a, b] = stack[..., b, a] = mutual
-    interp = _interpolator(table.axes, stack)
+    interp = grid_interpolator(table.axes, stack)
     return lambda point: interp(np.asarray(point, dtype=float).reshape(1, -1))[0]
 
 
@@ -298,7 +298,7 @@ def along(table: Table, response: StepResponse, quantity: str) -> np.ndarray:
     _check_inside(table, response.currents.max(axis=0), "the current")
     points = np.clip(response.currents, lo, hi)
     values = table.profiles[quantity][1] if quantity in table.profiles else _quantity(table, quantity)
-    return _interpolator(table.axes, values)(points)
+    return grid_interpolator(table.axes, values)(points)
 
 
 def time_constant(

@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from .errors import MrvalveError
+from .plots import pyplot
 from .sweep import SweepResult, pareto_front
 
 DEFAULT_X = "step_small.current_t95_ms"
@@ -23,15 +24,6 @@ _UNITS = {"ms": "ms", "bar": "bar", "kApm": "kA/m", "W": "W", "lps": "L/s", "mm"
 _NAMES = {"gap_H": "gap |H| over the poles", "blocking_dp": "blocking ΔP", "dp_max_flow": "ΔP at the largest flow",
           "power": "power", "field_saturation_flow": "flow where the field ΔP saturates", "L_over_R": "L/R"}
 _MAX_LABELS = 12  # front points labelled with their parameters
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def sweep_plot(
@@ -54,7 +46,7 @@ def sweep_plot(
     """
     df, params = _frame(result_or_df, parameters)
     _check_columns(df, [x, y] + ([color] if color else []))
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(9.5, 6.5))
     shown = df[np.isfinite(df[x].to_numpy(float)) & np.isfinite(df[y].to_numpy(float))]
     _scatter(fig, ax, shown, x, y, color)

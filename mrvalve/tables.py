@@ -36,7 +36,7 @@ from .config import Design
 from .errors import MrvalveError
 from .fileio import atomic_write, atomic_write_text
 from .magnetics.solution import FieldSolution
-from .yamlsource import Section, _Source
+from .yamlsource import Section, Source
 
 DEFAULT_STEPS = 11
 CHECK_RTOL = 1e-4  # of each quantity's largest magnitude over the table
@@ -69,12 +69,12 @@ class Table:
         point = self._point(currents)
         if name not in self.quantities:
             raise MrvalveError(f"the table has no quantity {name!r} (it has: {', '.join(sorted(self.quantities))})")
-        return float(_interpolator(self.axes, self.quantities[name])(point)[0])
+        return float(grid_interpolator(self.axes, self.quantities[name])(point)[0])
 
     def profile(self, probe: str, currents: Sequence[float] | Mapping[str, float]) -> tuple[np.ndarray, np.ndarray]:
         """(z in m, |H| in A/m) along a probe, interpolated at coil currents (A)."""
         z, h = self.profiles[probe]
-        return z, _interpolator(self.axes, h)(self._point(currents))[0]
+        return z, grid_interpolator(self.axes, h)(self._point(currents))[0]
 
     def slice(self, fixed: Mapping[str, float]) -> Table:
         """The table over the other coils, with the coils in `fixed` held at those currents (A)."""
@@ -119,7 +119,7 @@ def _along_axis(values: np.ndarray, k: int, x: float, axis: np.ndarray) -> np.nd
     return (1 - w) * np.take(values, i, axis=k) + w * np.take(values, i + 1, axis=k)
 
 
-def _interpolator(axes, values) -> RegularGridInterpolator:
+def grid_interpolator(axes, values) -> RegularGridInterpolator:
     # singleton axes (a coil tabulated at one current) are handled by clipping to it
     axes = tuple(a if len(a) > 1 else np.array([a[0], a[0] + 1.0]) for a in axes)
     values = np.asarray(values)
@@ -140,7 +140,7 @@ def current_axes(design: Design) -> tuple[np.ndarray, ...]:
     (about −10 % on the dual-coil valve), which the step response must find in
     the table. 0 A stays a grid point.
     """
-    root = Section(design.raw, "", _Source(design.source))
+    root = Section(design.raw, "", Source(design.source))
     section = root.mapping("tables", {})
     section.reject_unknown(("currents",))
     spec = section.mapping("currents", {})

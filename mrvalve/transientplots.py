@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from .magnetics.transient import TransientResult
-from .plots import _finish, _pyplot
+from .plots import finish_figure, pyplot
 
 
 def plot_transient(result: TransientResult, path: str | Path, log_time: bool = False) -> Path:
@@ -16,7 +16,7 @@ def plot_transient(result: TransientResult, path: str | Path, log_time: bool = F
     `log_time` puts time on a log axis, which shows a fast leakage-inductance
     rise and the slow flux diffusion in one picture.
     """
-    plt = _pyplot()
+    plt = pyplot()
     fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
     t = result.t * 1e3
     shown = slice(1, None) if log_time else slice(None)  # t = 0 has no place on a log axis
@@ -39,4 +39,4 @@ def plot_transient(result: TransientResult, path: str | Path, log_time: bool = F
     a3.set_xlabel("time after the step (ms); dotted: static secant L/R")
     driven = ", ".join(result.driven) or "current sources"
     a1.set_title(f"{result.valve}: transient with eddy currents ({driven} switched on)")
-    return _finish(plt, fig, [a1, a2, a3], Path(path))
+    return finish_figure(plt, fig, [a1, a2, a3], Path(path))

@@ -70,11 +70,11 @@ def parse_yaml(text: str, filename: str = "<config>") -> Section:
         data = {} if node is None else _to_python(node, "", marks)
     except ConfigError as exc:  # a duplicate key: _to_python knows the line, not the file
         raise ConfigError(exc.key, exc.message, f"{filename}:{marks[exc.key]}") from None
-    return Section(data=data, path="", source=_Source(filename, marks))
+    return Section(data=data, path="", source=Source(filename, marks))
 
 
 @dataclass(frozen=True)
-class _Source:
+class Source:
     filename: str
     marks: dict[str, int] = field(default_factory=dict)
 
@@ -98,7 +98,7 @@ class Section:
 
     data: Any
     path: str
-    source: _Source
+    source: Source
 
     # -- navigation ------------------------------------------------------
     def error(self, message: str, key: str | int | None = None) -> ConfigError:

@@ -54,7 +54,7 @@ class NewtonResult:
     tangent: Tangent  # exact Jacobian at the solution, for sensitivities
 
 
-class _State:
+class EnergyState:
     """ψ-dependent cell quantities of the energy functional."""
 
     def __init__(self, system: CellSystem, groups, psi_free: np.ndarray, load: np.ndarray):
@@ -74,7 +74,7 @@ class _State:
         self.gradient = scatter(system, self.nu[:, None] * self.gp) - load
 
 
-def _jacobian(system: CellSystem, state: _State) -> sp.csc_matrix:
+def jacobian(system: CellSystem, state: EnergyState) -> sp.csc_matrix:
     """Newton's exact Jacobian (the energy's Hessian) at `state`."""
     coef = 2.0 * state.dnu / system.volume
     blocks = state.nu[:, None, None] * system.G
@@ -85,7 +85,7 @@ def _jacobian(system: CellSystem, state: _State) -> sp.csc_matrix:
     return assemble(system, blocks).tocsc()
 
 
-def _factor(matrix: sp.csc_matrix) -> spla.SuperLU:
+def factorise(matrix: sp.csc_matrix) -> spla.SuperLU:
     return spla.splu(matrix, permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
 
 
@@ -111,7 +111,7 @@ class Tangent:
             x, info = spla.cg(self.matrix, rhs, rtol=rtol, atol=0.0, maxiter=self.max_cg, M=precond)
             if info == 0:
                 return x
-        self.lu = _factor(self.matrix)
+        self.lu = factorise(self.matrix)
         self.factorisations += 1
         return self.lu.solve(rhs)
 
@@ -136,11 +136,11 @@ def solve_newton(
     if not np.any(load):  # no current: the field is zero, whatever the start
         start = None
     psi = np.zeros(len(system.free)) if start is None else np.asarray(start, dtype=float).copy()
-    state = _State(system, groups, psi, load)
+    state = EnergyState(system, groups, psi, load)
     scale = max(float(np.linalg.norm(load)), 1e-300)
     residual = float(np.linalg.norm(state.gradient)) / scale
     iterations = 0
-    tangent = Tangent(_jacobian(system, state), preconditioner)
+    tangent = Tangent(jacobian(system, state), preconditioner)
     converged = residual <= settings.tolerance
     while not converged and iterations < settings.max_iterations:
         # inexact Newton: linear tolerance tightens with the residual (quadratic convergence)
@@ -148,7 +148,7 @@ def solve_newton(
         state, progressed = _line_search(system, groups, state, step, load)
         iterations += 1
         residual = float(np.linalg.norm(state.gradient)) / scale
-        tangent.update(_jacobian(system, state))
+        tangent.update(jacobian(system, state))
         relative_step = np.linalg.norm(step) / max(np.linalg.norm(state.psi_free), 1e-300)
         # at round-off the kinks of the tabulated ν(B²) can make Newton cycle between two
         # quadratic models; a step that small no longer changes any reported figure
@@ -166,7 +166,7 @@ def solve_newton(
     )
 
 
-def _line_search(system, groups, state: _State, step: np.ndarray, load: np.ndarray) -> tuple[_State, bool]:
+def _line_search(system, groups, state: EnergyState, step: np.ndarray, load: np.ndarray) -> tuple[EnergyState, bool]:
     """Backtrack until the energy falls (Armijo) or, at round-off, the residual does.
 
     Returns the new state and whether it made progress.
@@ -176,7 +176,7 @@ def _line_search(system, groups, state: _State, step: np.ndarray, load: np.ndarr
     noise = 1e-13 * max(abs(state.objective), abs(state.energy), 1e-300)
     alpha = 1.0
     for _ in range(30):
-        trial = _State(system, groups, state.psi_free + alpha * step, load)
+        trial = EnergyState(system, groups, state.psi_free + alpha * step, load)
         if trial.objective < state.objective and trial.objective <= state.objective + 1e-4 * alpha * slope:
             return trial, True
         at_roundoff = abs(trial.objective - state.objective) <= noise

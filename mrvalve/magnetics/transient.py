@@ -82,12 +82,12 @@ from scipy.optimize import brentq
 from ..config import Design
 from ..errors import MrvalveError
 from ..evalspec import eval_spec
-from ..evaluate import _drop, gap_annulus
-from ..response import LEVELS, StepResponse, _first_crossing
+from ..evaluate import gap_annulus, pressure_drop_for
+from ..response import LEVELS, StepResponse, first_crossing
 from .discretise import assemble, eddy_mass, expand
 from .fd import FdModel, FdSettings, prepare
 from .fields import probe_result
-from .newton import NewtonSettings, _factor, _jacobian, _State
+from .newton import EnergyState, NewtonSettings, factorise, jacobian
 from .solution import FieldSolution, ProbeResult
 
 DEFAULT_STEPS = 120  # time steps per phase
@@ -451,7 +451,7 @@ class _Point:
     """Φ, ∇Φ and the static state at one ψ of a step problem."""
 
     def __init__(self, model: TransientModel, problem: _StepProblem, psi: np.ndarray, groups):
-        self.base = _State(model.fd.system, groups, psi, problem.load)
+        self.base = EnergyState(model.fd.system, groups, psi, problem.load)
         self.psi = psi
         lam = model.loads[:, problem.circuit].T @ psi
         m_psi = model.mass @ psi
@@ -484,17 +484,17 @@ class _Linear:
         fc = model.loads[:, problem.circuit]
         coupling = problem.alpha * problem.conductance
 
-        def jacobian(v: np.ndarray) -> np.ndarray:
+        def apply_jacobian(v: np.ndarray) -> np.ndarray:
             return stiffness @ v + fc @ (coupling * (fc.T @ v))
 
         n = len(rhs)
         if self.lu is not None:
             precond = spla.LinearOperator((n, n), matvec=lambda v: self._inverse(fc, problem, v), dtype=float)
-            operator = spla.LinearOperator((n, n), matvec=jacobian, dtype=float)
+            operator = spla.LinearOperator((n, n), matvec=apply_jacobian, dtype=float)
             x, info = spla.cg(operator, rhs, rtol=rtol, atol=0.0, maxiter=self.max_cg, M=precond)
             if info == 0:
                 return x
-        self.lu = _factor(stiffness)
+        self.lu = factorise(stiffness)
         self.factorisations += 1
         self.circuit = None
         return self._inverse(fc, problem, rhs)
@@ -513,7 +513,7 @@ class _Linear:
 def _newton_direction(model: TransientModel, problem: _StepProblem, point: _Point, linear: _Linear,
                       rtol: float) -> np.ndarray:
     """−J⁻¹∇Φ with J = H + α·M + α·F_c·R_c⁻¹·F_cᵀ, H the exact static Hessian at the point."""
-    stiffness = (_jacobian(model.fd.system, point.base) + problem.alpha * model.mass).tocsc()
+    stiffness = (jacobian(model.fd.system, point.base) + problem.alpha * model.mass).tocsc()
     return -linear.solve(model, problem, stiffness, point.gradient, rtol)
 
 
@@ -749,7 +749,7 @@ def _pressure_model(design: Design, flow: float | None) -> tuple[Callable[[Probe
     q = spec.hydraulics.response_flow if flow is None else float(flow)
 
     def drop(probe: ProbeResult) -> float:
-        return float(_drop(spec, annulus, q, probe.z, probe.h).field[0])
+        return float(pressure_drop_for(spec, annulus, q, probe.z, probe.h).field[0])
 
     return drop, q
 
@@ -770,7 +770,7 @@ def _level_times(t: np.ndarray, s: np.ndarray, start: float, end: float) -> tupl
     if not (math.isfinite(change) and change != 0.0):
         return math.nan, math.nan
     progress = (np.asarray(s) - start) / change
-    return tuple(_first_crossing(t, progress, level) for level in LEVELS)
+    return tuple(first_crossing(t, progress, level) for level in LEVELS)
 
 
 def _l_over_r(static: FieldSolution, drives: Sequence[_Drive], names: Sequence[str]) -> dict[str, float]:
