@@ -128,7 +128,7 @@ def _state(design: Design, table: Table, spec: EvalSpec, annulus: Annulus, probe
     flows = spec.hydraulics.flows
     dp = pressure_drop_for(spec, annulus, flows, z, h)
     blocking = pressure_drop_for(spec, annulus, spec.hydraulics.blocking_flow, z, h)
-    mean_h = float(np.trapezoid(h, z) / (z[-1] - z[0])) if len(z) > 1 else float(h[0])
+    mean_h = table.interpolate(f"{probe}.mean_H", state.currents)  # the probe's length-weighted mean |H|
     uniform = pressure_drop_for(spec, annulus, spec.hydraulics.blocking_flow, z, np.full_like(h, mean_h))
     actives = [n for n in table.quantities if n.startswith(f"{probe}.active_H[")]
     active = np.mean([table.interpolate(n, state.currents) for n in actives]) if actives else float("nan")
@@ -138,7 +138,7 @@ def _state(design: Design, table: Table, spec: EvalSpec, annulus: Annulus, probe
         flows=flows,
         dp=dp,
         gap_h_active=float(active),
-        gap_h_mean=table.interpolate(f"{probe}.mean_H", state.currents),
+        gap_h_mean=mean_h,
         power=float(power),
         blocking_dp=float(blocking.total[0]),
         blocking_field_dp=float(blocking.field[0]),
