@@ -179,6 +179,8 @@ def transient(
     csv: Annotated[Path | None, typer.Option(help="the time series as CSV")] = None,
 ) -> None:
     """Voltage-driven coils with eddy currents in the solid steel (implicit BDF2 time stepping)."""
+    from .evalspec import eval_spec
+    from .evaluate import steel_conductivity
     from .magnetics.transient import SwitchOff, simulate_step, write_csv
     from .transientplots import plot_transient
 
@@ -186,7 +188,9 @@ def transient(
         design = load_design(config)
         voltages = _parse_pairs(step, "--step", "COIL=VOLTS, e.g. --step small=12")
         off = SwitchOff(mode="diode") if switch_off else None
-        result = simulate_step(design, voltages, duration, steps=steps, switch_off=off)
+        overrides = (steel_conductivity(design, eval_spec(design).response.steel_conductivity)
+                     if "response" in design.raw else {})
+        result = simulate_step(design, voltages, duration, steps=steps, switch_off=off, conductivity=overrides)
     except MrvalveError as exc:
         _fail(exc)
     data = {
@@ -262,8 +266,9 @@ def evaluate(
                                                      "built when absent or stale)")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="print one JSON object instead of text")] = False,
     plot: Annotated[Path | None, typer.Option(help="folder for ΔP–Q, step-response and τy–H plots")] = None,
-    response: Annotated[str, typer.Option(help="step response: lumped (λ(i) from the table) or transient "
-                                               "(eddy currents in the steel)")] = "lumped",
+    response: Annotated[str | None, typer.Option(help="step response: lumped (λ(i) from the table) or transient "
+                                                      "(eddy currents in the steel); default: the config's "
+                                                      "response.model")] = None,
 ) -> None:
     """Pressure drop, blocking, dynamic range and switching response, scored against the requirements."""
     from .evalreport import evaluation_summary, evaluation_text

@@ -31,7 +31,8 @@ from .yamlsource import Section, load_yaml
 
 MM = 1e-3
 _TOP_KEYS = ("name", "description", "geometry", "coils", "probes", "materials", "solver", "tables", "fluid",
-             "hydraulics", "states", "requirements", "sweep", "optimise", "notes")
+             "hydraulics", "response", "states", "requirements", "sweep", "optimise", "reconcile", "reconciled",
+             "notes")
 
 
 @dataclass(frozen=True)

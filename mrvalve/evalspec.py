@@ -8,6 +8,8 @@ fluid:                 # defaults: the gap fluid material's data
   viscosity: 0.112     # Pa·s (plastic viscosity)
   density: 3050        # kg/m³
   yield_stress: {model: carlson, phi: 0.32, carrier: 1.0, saturate_at: 40000}   # or model: table, points: [[H, τ], ...]
+  shear_thinning: {onset_per_s: 2.0e4, index: 0.3}   # bingham only: η(γ̇) = η0 (1 + γ̇/γ̇c)^(−index)
+  chain_time_ms: 0     # first-order lag of the fluid's own field response
 hydraulics:
   model: bingham       # bingham | grobler | shear_thinning
   c: yang              # bingham: a number, yang (flow-dependent) or exact
@@ -17,6 +19,12 @@ hydraulics:
   flow_lps: {min: 0, max: 0.5, steps: 26}
   blocking_flow_lps: 0.005
   response_flow_lps: 0.2
+  field_loss_flow_lps: null    # field part / (1 + Q/Q_c): chains broken by the flow
+  offset_bar: 0                # constant ΔP offset (sensor zero, seal friction)
+  compliance_ml_per_bar: 0     # upstream volume / bulk modulus: lag of the pressure build-up
+response:              # switching responses
+  model: lumped        # lumped (table λ(i), no eddy currents) | transient (eddy-current solver)
+  steel_conductivity_MS_m: null   # transient: σ of every steel part (default: the library's)
 states:                # default: off, each coil alone, all coils
   - {name: soft, currents: {small: 0.3}}
 requirements:
@@ -31,7 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import Design
-from .rheology import YieldStress
+from .rheology import Viscosity, YieldStress
 from .yamlsource import Section, Source
 
 LPS = 1e-3  # m³/s per L/s
@@ -55,9 +63,16 @@ REQUIREMENT_KINDS = {
 
 @dataclass(frozen=True)
 class FluidSpec:
-    viscosity: float  # Pa·s
+    viscosity: float  # Pa·s, plastic viscosity at low shear rate
     density: float  # kg/m³
     yield_stress: YieldStress
+    thinning: Viscosity | None = None  # η(γ̇) law replacing `viscosity` when the fluid shear-thins
+    chain_time: float = 0.0  # s, first-order lag of the field-induced stress
+
+    @property
+    def viscosity_law(self) -> float | Viscosity:
+        """What the pressure model takes as viscosity: the thinning law, or η in Pa·s."""
+        return self.thinning if self.thinning is not None else self.viscosity
 
 
 @dataclass(frozen=True)
@@ -70,6 +85,9 @@ class HydraulicsSpec:
     flows: np.ndarray  # m³/s
     blocking_flow: float  # m³/s
     response_flow: float  # m³/s
+    field_loss_flow: float | None = None  # m³/s, Q_c of the field part's 1/(1 + Q/Q_c)
+    offset: float = 0.0  # Pa
+    compliance: float = 0.0  # m³/Pa, V/β upstream of the valve
 
 
 @dataclass(frozen=True)
@@ -91,11 +109,18 @@ class Requirement:
 
 
 @dataclass(frozen=True)
+class ResponseSpec:
+    model: str = "lumped"  # lumped | transient
+    steel_conductivity: float | None = None  # S/m for every steel region (transient), None: the library's
+
+
+@dataclass(frozen=True)
 class EvalSpec:
     fluid: FluidSpec
     hydraulics: HydraulicsSpec
     states: tuple[CoilState, ...]
     requirements: tuple[Requirement, ...]
+    response: ResponseSpec = ResponseSpec()
 
 
 def eval_spec(design: Design) -> EvalSpec:
@@ -103,12 +128,25 @@ def eval_spec(design: Design) -> EvalSpec:
     root = Section(design.raw, "", Source(design.source))
     fluid_material = _gap_fluid(design)
     states = _states(root, design)
+    fluid = _fluid(root.mapping("fluid", {}), fluid_material)
+    hydraulics = _hydraulics(root.mapping("hydraulics", {}))
+    if fluid.thinning is not None and hydraulics.model != "bingham":
+        raise root.mapping("fluid").error(
+            f"belongs to hydraulics model bingham (model {hydraulics.model} carries its own viscosity law)",
+            "shear_thinning")
     return EvalSpec(
-        fluid=_fluid(root.mapping("fluid", {}), fluid_material),
-        hydraulics=_hydraulics(root.mapping("hydraulics", {})),
+        fluid=fluid,
+        hydraulics=hydraulics,
         states=states,
         requirements=_requirements(root, design, {s.name for s in states}),
+        response=_response(root.mapping("response", {})),
     )
+
+
+def _response(sec: Section) -> ResponseSpec:
+    sec.reject_unknown(("model", "steel_conductivity_MS_m"))
+    return ResponseSpec(model=sec.string("model", "lumped", choices=("lumped", "transient")),
+                        steel_conductivity=_optional(sec, "steel_conductivity_MS_m", "MS/m", 1e6))
 
 
 def _gap_fluid(design: Design):
@@ -120,14 +158,27 @@ def _gap_fluid(design: Design):
 
 
 def _fluid(sec: Section, material) -> FluidSpec:
-    sec.reject_unknown(("viscosity", "density", "yield_stress"))
+    sec.reject_unknown(("viscosity", "density", "yield_stress", "shear_thinning", "chain_time_ms"))
     default_eta = material.extra("viscosity_pa_s") if material is not None else None
     default_rho = material.extra("density_kg_m3") if material is not None else None
     if not sec.has("viscosity") and default_eta is None:
         raise sec.error("is required: the gap fluid's material has no viscosity_pa_s", "viscosity")
     eta = sec.number("viscosity", default_eta, positive=True, unit="Pa·s")
     rho = sec.number("density", default_rho if default_rho is not None else 3000.0, positive=True, unit="kg/m³")
-    return FluidSpec(eta, rho, _yield_stress(sec.mapping("yield_stress", {}), material))
+    return FluidSpec(eta, rho, _yield_stress(sec.mapping("yield_stress", {}), material),
+                     thinning=_thinning(sec, eta),
+                     chain_time=sec.number("chain_time_ms", 0.0, nonnegative=True, unit="ms") * MS)
+
+
+def _thinning(sec: Section, eta: float) -> Viscosity | None:
+    if not sec.has("shear_thinning"):
+        return None
+    sub = sec.mapping("shear_thinning")
+    sub.reject_unknown(("onset_per_s", "index"))
+    index = sub.number("index", positive=True)
+    if index >= 1.0:
+        raise sub.error("must be below 1 so that the shear stress still grows with shear rate", "index")
+    return Viscosity.thinning(eta, sub.number("onset_per_s", positive=True, unit="1/s"), index)
 
 
 def _yield_stress(sec: Section, material) -> YieldStress:
@@ -186,7 +237,7 @@ def _flows(sec: Section, key: str, default: dict) -> np.ndarray:
 
 def _hydraulics(sec: Section) -> HydraulicsSpec:
     sec.reject_unknown(("model", "c", "C", "extra_length", "minor_loss_k", "flow_lps", "blocking_flow_lps",
-                        "response_flow_lps"))
+                        "response_flow_lps", "field_loss_flow_lps", "offset_bar", "compliance_ml_per_bar"))
     model = sec.string("model", "bingham", choices=("bingham", "grobler", "shear_thinning"))
     default_c = {"bingham": "yang", "grobler": 2.0, "shear_thinning": 0.7}[model]
     c: float | str = default_c
@@ -209,7 +260,17 @@ def _hydraulics(sec: Section) -> HydraulicsSpec:
         flows=_flows(sec, "flow_lps", {"min": 0.0, "max": 0.5, "steps": 26}),
         blocking_flow=sec.number("blocking_flow_lps", 0.005, positive=True, unit="L/s") * LPS,
         response_flow=sec.number("response_flow_lps", 0.2, positive=True, unit="L/s") * LPS,
+        field_loss_flow=_optional(sec, "field_loss_flow_lps", "L/s", LPS, positive=True),
+        offset=sec.number("offset_bar", 0.0, unit="bar") * BAR,
+        compliance=sec.number("compliance_ml_per_bar", 0.0, nonnegative=True, unit="mL/bar") * 1e-6 / BAR,
     )
+
+
+def _optional(sec: Section, key: str, unit: str, factor: float, positive: bool = False) -> float | None:
+    """An optional number (null or absent: None), ≥ 0 (or > 0), times `factor` into SI."""
+    if not sec.has(key) or sec.child(key).data is None:
+        return None
+    return sec.number(key, positive=positive, nonnegative=True, unit=unit) * factor
 
 
 def _states(root: Section, design: Design) -> tuple[CoilState, ...]:

@@ -16,8 +16,9 @@ from .errors import MrvalveError
 from .evalspec import CoilState, EvalSpec, eval_spec
 from .geometry.model import fluid_band
 from .hydraulics import Annulus, PressureDrop, field_saturation_flow, pressure_drop
+from .pressuredynamics import pressure_build_up
 from .requirements import RequirementResult, check_requirements, score
-from .response import StepResponse, along, step_response, time_constant
+from .response import LEVELS, StepResponse, along, first_crossing, step_response, time_constant
 from .tables import Table
 
 
@@ -85,21 +86,24 @@ RESPONSE_MODELS = ("lumped", "transient")
 TRANSIENT_DURATION = 2.0  # s, long enough for the large coil's eddy-current tail
 
 
-def evaluate(design: Design, table: Table, spec: EvalSpec | None = None, response: str = "lumped") -> Evaluation:
+def evaluate(design: Design, table: Table, spec: EvalSpec | None = None, response: str | None = None) -> Evaluation:
     """Evaluate a design from its lookup table against its configured requirements.
 
     `response` ``lumped`` integrates the coils' λ(i) from the table;
     ``transient`` runs the eddy-current solver (magnetics/transient.py) for
-    each supply step instead, so solid-steel eddy currents are in.
+    each supply step instead, so solid-steel eddy currents are in. None takes
+    the config's ``response.model`` (default lumped).
     """
+    spec = eval_spec(design) if spec is None else spec
+    response = spec.response.model if response is None else response
     if response not in RESPONSE_MODELS:
         raise MrvalveError(f"unknown response model {response!r}; choose {' or '.join(RESPONSE_MODELS)}")
-    spec = eval_spec(design) if spec is None else spec
     annulus = gap_annulus(design, spec.hydraulics.extra_length)
     probe = design.geometry.probes[0].name
     states = tuple(_state(design, table, spec, annulus, probe, s) for s in spec.states)
     lumped = response == "lumped"
-    steps = _steps(design, table, spec, annulus, probe) if lumped else _transient_steps(design, spec)
+    steps = _steps(design, table, spec, annulus, probe) if lumped else _transient_steps(design, table, spec, annulus,
+                                                                                        probe)
     results = check_requirements(design, spec, states, steps)
     return Evaluation(
         valve=design.name,
@@ -118,9 +122,17 @@ def _options(spec: EvalSpec) -> dict:
 
 
 def pressure_drop_for(spec: EvalSpec, annulus: Annulus, flows, z, h) -> PressureDrop:
-    fluid = spec.fluid
-    return pressure_drop(spec.hydraulics.model, np.atleast_1d(flows), annulus, z, h, fluid.yield_stress,
-                         fluid.viscosity, **_options(spec))
+    """ΔP (Pa) of `flows` (m³/s) with the |H| profile (z m, h A/m), every configured correction included."""
+    fluid, hyd = spec.fluid, spec.hydraulics
+    return pressure_drop(hyd.model, np.atleast_1d(flows), annulus, z, h, fluid.yield_stress, fluid.viscosity_law,
+                         field_loss_flow=hyd.field_loss_flow, offset=hyd.offset, **_options(spec))
+
+
+def valve_slope(spec: EvalSpec, annulus: Annulus, flow: float, z, h) -> float:
+    """∂ΔP/∂Q (Pa·s/m³) of the whole valve at `flow` (m³/s) with the |H| profile (z, h)."""
+    dq = 1e-3 * flow if flow > 0 else 1e-9
+    drops = pressure_drop_for(spec, annulus, [flow, flow + dq], z, h).total
+    return float((drops[1] - drops[0]) / dq)
 
 
 def _state(design: Design, table: Table, spec: EvalSpec, annulus: Annulus, probe: str, state: CoilState):
@@ -144,7 +156,7 @@ def _state(design: Design, table: Table, spec: EvalSpec, annulus: Annulus, probe
         blocking_field_dp=float(blocking.field[0]),
         field_dp_uniform=float(uniform.field[0]),
         saturation_flow=float(field_saturation_flow(spec.hydraulics.model, annulus, z, h, spec.fluid.yield_stress,
-                                                    spec.fluid.viscosity, **_options(spec))),
+                                                    spec.fluid.viscosity_law, **_options(spec))),
     )
 
 
@@ -165,7 +177,8 @@ def _steps(design: Design, table: Table, spec: EvalSpec, annulus: Annulus, probe
         resp = step_response(sub, voltages, resistance={n: resistance[n] for n in keep},
                              source_resistance={n: source[n] for n in keep})
         gap_h = _active_field(sub, resp, probe)
-        field_dp = _field_dp_along(sub, resp, spec, annulus, probe)
+        field_dp = lagged_field_dp(spec, annulus, sub, probe, spec.hydraulics.response_flow, resp.t,
+                                   _field_dp_along(sub, resp, spec, annulus, probe), resp.currents[-1])
         times = {"current": _times_of_driven(resp), "field": resp.times(gap_h), "pressure": resp.times(field_dp)}
         if name in resistance:
             final = float(resp.currents[-1, resp.coil_names.index(name)])
@@ -184,23 +197,77 @@ def _drives(design: Design) -> list[tuple[str, dict[str, float]]]:
     return drives
 
 
-def _transient_steps(design: Design, spec: EvalSpec) -> tuple[CoilStep, ...]:
+def _transient_steps(design: Design, table: Table, spec: EvalSpec, annulus: Annulus,
+                     probe: str) -> tuple[CoilStep, ...]:
     """Supply steps through the eddy-current solver; idle coils sit behind their flyback diodes."""
-    from .magnetics.transient import transient_model
-
-    model = transient_model(design)
+    model = eddy_current_model(design, spec)
     out = []
     for name, voltages in _drives(design):
         tr = model.step(voltages, TRANSIENT_DURATION, flow=spec.hydraulics.response_flow, idle="diode")
+        field_dp = lagged_field_dp(spec, annulus, table, probe, spec.hydraulics.response_flow, tr.t, tr.field_dp,
+                                   tr.steady_currents)
         currents = [tr.times[f"current.{c}"] for c in tr.driven]
         times = {
             "current": (max(t[0] for t in currents), max(t[1] for t in currents)),
             "field": tr.times["field"],
-            "pressure": tr.times["pressure"],
+            "pressure": _pressure_times(tr.t, field_dp, tr.steady_field_dp, tr.times["pressure"], spec),
         }
-        out.append(CoilStep(name, voltages, tr.step_response(), tr.gap_h_active, tr.field_dp,
+        out.append(CoilStep(name, voltages, tr.step_response(), tr.gap_h_active, field_dp,
                             tr.l_over_r.get(name, float("nan")), times))
     return tuple(out)
+
+
+def eddy_current_model(design: Design, spec: EvalSpec):
+    """The transient (eddy-current) model of `design`, with the configured steel conductivity if any."""
+    from .magnetics.transient import transient_model
+
+    return transient_model(design, conductivity=steel_conductivity(design, spec.response.steel_conductivity))
+
+
+def steel_conductivity(design: Design, sigma: float | None) -> dict[str, float]:
+    """σ overrides (S/m) by region: `sigma` for every steel region, none when `sigma` is None."""
+    if sigma is None:
+        return {}
+    return {r.name: sigma for r in design.geometry.regions if design.materials[r.material].kind == "steel"}
+
+
+def lagged_field_dp(spec: EvalSpec, annulus: Annulus, table: Table, probe: str, flow: float, t: np.ndarray,
+                    field_dp: np.ndarray, final_currents) -> np.ndarray:
+    """The field-induced ΔP (Pa) a gauge sees: `field_dp` (quasi-static, Pa on `t`, s) through the fluid's and
+    the hydraulics' lags (pressuredynamics).
+
+    The valve's slope ∂ΔP/∂Q is taken at no field and at the final currents
+    (A, from the table) and interpolated in between by the progress of the
+    quasi-static field ΔP.
+    """
+    fluid, hyd = spec.fluid, spec.hydraulics
+    if fluid.chain_time <= 0.0 and hyd.compliance <= 0.0:
+        return field_dp
+    slope = 0.0
+    if hyd.compliance > 0.0:
+        z, h = table.profile(probe, _clip(table, final_currents))
+        s_off = valve_slope(spec, annulus, flow, z, np.zeros_like(h))
+        s_on = valve_slope(spec, annulus, flow, z, h)
+        span = field_dp[-1] - field_dp[0]
+        progress = (field_dp - field_dp[0]) / span if span != 0 else np.ones_like(field_dp)
+        slope = s_off + (s_on - s_off) * np.clip(progress, 0.0, 1.0)
+    return pressure_build_up(t, field_dp, slope, fluid.chain_time, hyd.compliance)
+
+
+def _clip(table: Table, currents) -> list[float]:
+    return [float(np.clip(i, a[0], a[-1])) for i, a in zip(currents, table.axes, strict=True)]
+
+
+def _pressure_times(t: np.ndarray, field_dp: np.ndarray, steady: float, quasi_static: tuple[float, float],
+                    spec: EvalSpec) -> tuple[float, float]:
+    """(t63, t95) of the gauge's field ΔP towards its steady value `steady` (Pa)."""
+    if spec.fluid.chain_time <= 0.0 and spec.hydraulics.compliance <= 0.0:
+        return quasi_static
+    span = steady - field_dp[0]
+    if span == 0 or not np.isfinite(span):
+        return (float("nan"), float("nan"))
+    progress = (field_dp - field_dp[0]) / span
+    return tuple(first_crossing(t, progress, level) for level in LEVELS[:2])
 
 
 def _times_of_driven(resp: StepResponse) -> tuple[float, float]:
@@ -232,7 +299,6 @@ def _field_dp_along(table: Table, resp: StepResponse, spec: EvalSpec, annulus: A
     ]).clip(0, len(t) - 1))
     values = np.empty(len(pick))
     for k, idx in enumerate(pick):
-        clipped = [float(np.clip(i, a[0], a[-1])) for i, a in zip(resp.currents[idx], table.axes, strict=True)]
-        z, h = table.profile(probe, clipped)
+        z, h = table.profile(probe, _clip(table, resp.currents[idx]))
         values[k] = pressure_drop_for(spec, annulus, spec.hydraulics.response_flow, z, h).field[0]
     return np.interp(t, t[pick], values)

@@ -37,6 +37,14 @@ Models (``pressure_drop``)
 In every model γ̇ = 6Q/(wg²) is the Newtonian wall shear rate (the thesis' γ̇).  Optional
 minor losses K·ρ·v²/2, v = Q/(wg), are added to the viscous part (``minor_k`` > 0).
 
+Corrections found by reconciling with measurements (all off by default)
+-----------------------------------------------------------------------
+* a thinning plastic viscosity in the bingham model (``Viscosity.thinning``): η(γ̇) at
+  the wall shear rate of each flow replaces η in the viscous term and in Yang's c;
+* ``field_loss_flow`` Q_c: the field part is divided by 1 + Q/Q_c (chains broken by the
+  flow, so the field-induced drop falls at high flow);
+* ``offset``: a constant ΔP0 added to the total (a sensor zero or seal-friction offset).
+
 Zero flow
 ---------
 At Q = 0 the viscous part is 0 and the field part is the static yield (blocking) pressure:
@@ -183,12 +191,13 @@ GROBLER: GroblerConstants = GroblerConstants()
 class PressureDrop:
     """Pressure drop per flow (arrays of the shape of ``q``), in Pa.
 
-    ``total`` = ``viscous`` + ``field``; ``viscous`` includes minor losses.
+    ``total`` = ``viscous`` + ``field`` + ``offset``; ``viscous`` includes minor losses.
     """
 
     total: np.ndarray  # Pa
     viscous: np.ndarray  # Pa
     field: np.ndarray  # Pa, field-induced part
+    offset: float = 0.0  # Pa, constant offset (measurement zero or friction)
 
 
 # ---------------------------------------------------------------------------
@@ -325,6 +334,8 @@ def pressure_drop(
     minor_k: float = 0.0,
     density: float | None = None,
     weights: ArrayLike | None = None,
+    field_loss_flow: float | None = None,
+    offset: float = 0.0,
 ) -> PressureDrop:
     """Pressure drop (Pa) of flows ``q`` (m³/s, ≥ 0) through ``annulus`` with the field profile (z, h).
 
@@ -338,7 +349,8 @@ def pressure_drop(
     grobler, 0.7 for shear_thinning.  ``scale_C`` is the thesis' fitted scale C of eq. 19 (shear_thinning
     only).  ``minor_k`` (sum of the minor-loss coefficients K) with ``density`` (kg/m³)
     adds K·ρ·v²/2, v = Q/(wg), to the viscous part.  ``weights`` (m) replace the trapezoid
-    rule over ``z``.
+    rule over ``z``.  ``field_loss_flow`` (m³/s) divides the field part by 1 + Q/Q_c;
+    ``offset`` (Pa) is added to the total.
     """
     if model not in MODELS:
         raise ValueError(f"model: must be one of {', '.join(MODELS)} (got {model!r})")
@@ -353,7 +365,11 @@ def pressure_drop(
     g, L = annulus.gap, annulus.length
     rate = wall_shear_rate(flows, annulus)
 
-    if model == "bingham":
+    if model == "bingham" and isinstance(viscosity, Viscosity) and viscosity.kind == "thinning":
+        eta_q = viscosity(rate)  # η at each flow's wall shear rate
+        viscous = 2.0 * L / g * viscosity.stress(rate)
+        field = _bingham_field(flows, tau, wts, annulus, eta_q, "yang" if c is None else c)
+    elif model == "bingham":
         eta = _plastic_viscosity(viscosity)
         viscous = viscous_drop(flows, annulus, eta)
         field = _bingham_field(flows, tau, wts, annulus, eta, "yang" if c is None else c)
@@ -369,22 +385,29 @@ def pressure_drop(
         field = np.full(flows.shape, c_value / g * float(np.dot(wts, tau)))
 
     viscous = viscous + minor_loss(flows, annulus, minor_k, density)
-    return PressureDrop(total=np.asarray(viscous + field), viscous=np.asarray(viscous), field=np.asarray(field))
+    field = field / (1.0 + flows / _positive(field_loss_flow, "field_loss_flow")) if field_loss_flow else field
+    offset = _finite(offset, "offset")
+    return PressureDrop(total=np.asarray(viscous + field + offset), viscous=np.asarray(viscous),
+                        field=np.asarray(field), offset=offset)
 
 
 def _bingham_field(
-    flows: np.ndarray, tau: np.ndarray, wts: np.ndarray, annulus: Annulus, eta: float, c: float | str
+    flows: np.ndarray, tau: np.ndarray, wts: np.ndarray, annulus: Annulus, eta: float | np.ndarray,
+    c: float | str,
 ) -> np.ndarray:
-    """Field part (Pa) of the bingham model for each flow."""
+    """Field part (Pa) of the bingham model for each flow; ``eta`` (Pa·s) is one value or one per flow."""
     g = annulus.gap
     if isinstance(c, str):
         if c not in C_MODES:
             raise ValueError(f"c: must be a number or one of {', '.join(C_MODES)} (got {c!r})")
+        eta_q = np.broadcast_to(np.asarray(eta, dtype=float), flows.shape)[..., None]
         if c == "yang":
-            local_c = yang_coefficient(flows[..., None], tau, annulus, eta)
+            local_c = yang_coefficient(flows[..., None], tau, annulus, eta_q)
             return np.asarray(np.sum(local_c * tau * wts, axis=-1) / g)
-        gradient = bingham_gradient_exact(flows[..., None], tau, g, annulus.width, eta)
-        g_newton = 12.0 * eta * flows[..., None] / (annulus.width * g**3)
+        gradient = np.empty(flows.shape + tau.shape)
+        for idx in np.ndindex(flows.shape):
+            gradient[idx] = bingham_gradient_exact(flows[idx], tau, g, annulus.width, float(eta_q[idx][0]))
+        g_newton = 12.0 * eta_q * flows[..., None] / (annulus.width * g**3)
         return np.asarray(np.sum((gradient - g_newton) * wts, axis=-1))
     return np.full(flows.shape, _fixed_c(c) / g * float(np.dot(wts, tau)))
 

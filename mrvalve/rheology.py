@@ -11,8 +11,10 @@ LORD MRF-132 curve "by trial and error" until it saturated at 40 kPa (its §6.2)
 
 Viscosity
 ---------
-``Viscosity`` is either Newtonian (the plastic viscosity of the Bingham model) or a power
-law η = a·(p·γ̇)^(−k).  Two published power laws are provided:
+``Viscosity`` is Newtonian (the plastic viscosity of the Bingham model), a power law
+η = a·(p·γ̇)^(−k), or a thinning plastic viscosity η = η0·(1 + γ̇/γ̇c)^(−k) that is
+Newtonian below the onset shear rate γ̇c and a power law well above it (``thinning``).
+Two published power laws are provided:
 
 * ``GROBLER_VISCOSITY``: a = 1 Pa·s, p = 1.3e-4 s, k = 0.51 (thesis eq. 2.6, the constants
   printed right after it);
@@ -46,7 +48,7 @@ CARRIER_CONSTANTS: dict[str, float] = {"hydrocarbon": 1.0, "water": 1.16, "silic
 PHI_MAX: float = 0.6  # upper bound of the iron volume fraction accepted (near random close packing)
 
 YIELD_KINDS: tuple[str, ...] = ("carlson", "table")
-VISCOSITY_KINDS: tuple[str, ...] = ("newtonian", "power_law")
+VISCOSITY_KINDS: tuple[str, ...] = ("newtonian", "power_law", "thinning")
 
 
 def _finite(value: object, name: str) -> float:
@@ -189,19 +191,29 @@ class Viscosity:
 
     ``kind="newtonian"``: η = ``eta`` (constant; the plastic viscosity of a Bingham fluid).
     ``kind="power_law"``: η = a·(p·γ̇)^(−k), a in Pa·s, p in s, 0 ≤ k < 1 (the defaults are
-    Grobler's constants, thesis eq. 2.6).  η is infinite at γ̇ = 0 for k > 0; use ``stress``
+    Grobler's constants, thesis eq. 2.6).
+    ``kind="thinning"``: η = eta·(1 + γ̇/onset)^(−k), eta in Pa·s, onset in 1/s, 0 ≤ k < 1.
+    A power law's η is infinite at γ̇ = 0 for k > 0; use ``stress``
     for η·γ̇, which is finite there.
     """
 
-    kind: str  # "newtonian" | "power_law"
+    kind: str  # "newtonian" | "power_law" | "thinning"
     eta: float | None = None  # Pa·s
     a: float = 1.0  # Pa·s
     p: float = 1.3e-4  # s
     k: float = 0.51
+    onset: float | None = None  # 1/s, thinning only
 
     def __post_init__(self) -> None:
         if self.kind not in VISCOSITY_KINDS:
             raise ValueError(f"kind: must be one of {', '.join(VISCOSITY_KINDS)} (got {self.kind!r})")
+        if self.kind == "thinning":
+            object.__setattr__(self, "eta", _positive(self.eta, "eta"))
+            object.__setattr__(self, "onset", _positive(self.onset, "onset"))
+            object.__setattr__(self, "k", _thinning_index(self.k))
+            return
+        if self.onset is not None:
+            raise ValueError("onset: only for kind 'thinning'")
         if self.kind == "newtonian":
             if self.eta is None:
                 raise ValueError("eta: required for kind 'newtonian'")
@@ -211,10 +223,7 @@ class Viscosity:
             raise ValueError("eta: only for kind 'newtonian' (a power law uses a, p, k)")
         object.__setattr__(self, "a", _positive(self.a, "a"))
         object.__setattr__(self, "p", _positive(self.p, "p"))
-        k = _finite(self.k, "k")
-        if not 0.0 <= k < 1.0:
-            raise ValueError(f"k: must be in [0, 1) so that the stress grows with shear rate (got {k})")
-        object.__setattr__(self, "k", k)
+        object.__setattr__(self, "k", _thinning_index(self.k))
 
     @classmethod
     def newtonian(cls, eta: float) -> Viscosity:
@@ -226,6 +235,11 @@ class Viscosity:
         """η = a·(p·γ̇)^(−k): a in Pa·s, p in s, k dimensionless."""
         return cls("power_law", a=a, p=p, k=k)
 
+    @classmethod
+    def thinning(cls, eta: float, onset: float, k: float) -> Viscosity:
+        """η = eta·(1 + γ̇/onset)^(−k): eta in Pa·s, onset in 1/s, k dimensionless."""
+        return cls("thinning", eta=eta, onset=onset, k=k)
+
     @property
     def is_newtonian(self) -> bool:
         """True when η does not depend on the shear rate."""
@@ -236,15 +250,24 @@ class Viscosity:
         rate = np.abs(np.asarray(shear_rate, dtype=float))
         if self.kind == "newtonian":
             return np.full(rate.shape, self.eta)
+        if self.kind == "thinning":
+            return np.asarray(self.eta * (1.0 + rate / self.onset) ** (-self.k))
         with np.errstate(divide="ignore"):
             return np.asarray(self.a * (self.p * rate) ** (-self.k))
 
     def stress(self, shear_rate: ArrayLike) -> np.ndarray:
         """Viscous shear stress τη = η(γ̇)·γ̇ in Pa (thesis eq. 20); 0 at γ̇ = 0."""
         rate = np.abs(np.asarray(shear_rate, dtype=float))
-        if self.kind == "newtonian":
-            return np.asarray(self.eta * rate)
+        if self.kind != "power_law":
+            return np.asarray(self(rate) * rate)
         return np.asarray(self.a * self.p ** (-self.k) * rate ** (1.0 - self.k))
+
+
+def _thinning_index(value: object) -> float:
+    k = _finite(value, "k")
+    if not 0.0 <= k < 1.0:
+        raise ValueError(f"k: must be in [0, 1) so that the stress grows with shear rate (got {k})")
+    return k
 
 
 GROBLER_VISCOSITY: Viscosity = Viscosity.power_law(a=1.0, p=1.3e-4, k=0.51)
