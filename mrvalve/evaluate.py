@@ -178,7 +178,8 @@ def _steps(design: Design, table: Table, spec: EvalSpec, annulus: Annulus, probe
                              source_resistance={n: source[n] for n in keep})
         gap_h = _active_field(sub, resp, probe)
         field_dp = lagged_field_dp(spec, annulus, sub, probe, spec.hydraulics.response_flow, resp.t,
-                                   _field_dp_along(sub, resp, spec, annulus, probe), resp.currents[-1])
+                                   field_dp_along(sub, resp, spec, annulus, probe, spec.hydraulics.response_flow),
+                                   resp.currents[-1])
         times = {"current": _times_of_driven(resp), "field": resp.times(gap_h), "pressure": resp.times(field_dp)}
         if name in resistance:
             final = float(resp.currents[-1, resp.coil_names.index(name)])
@@ -284,9 +285,9 @@ def _active_field(table: Table, resp: StepResponse, probe: str) -> np.ndarray:
     return np.mean([along(table, resp, n) for n in names], axis=0)
 
 
-def _field_dp_along(table: Table, resp: StepResponse, spec: EvalSpec, annulus: Annulus, probe: str,
-                    samples: int = 240) -> np.ndarray:
-    """Field-induced ΔP at the response flow along the response (Pa).
+def field_dp_along(table: Table, resp: StepResponse, spec: EvalSpec, annulus: Annulus, probe: str, flow: float,
+                   samples: int = 240) -> np.ndarray:
+    """Quasi-static field-induced ΔP (Pa) at `flow` (m³/s) along the response.
 
     The pressure model runs on `samples` instants (every solver step early on,
     evenly spread later) and is interpolated linearly onto all of `resp.t`:
@@ -300,5 +301,5 @@ def _field_dp_along(table: Table, resp: StepResponse, spec: EvalSpec, annulus: A
     values = np.empty(len(pick))
     for k, idx in enumerate(pick):
         z, h = table.profile(probe, _clip(table, resp.currents[idx]))
-        values[k] = pressure_drop_for(spec, annulus, spec.hydraulics.response_flow, z, h).field[0]
+        values[k] = pressure_drop_for(spec, annulus, flow, z, h).field[0]
     return np.interp(t, t[pick], values)

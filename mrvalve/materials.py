@@ -27,6 +27,7 @@ d nu/d b2 is the exact derivative of the discrete model.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from importlib import resources
@@ -415,7 +416,13 @@ def _positive(value: Any, key: str) -> float:
 
 
 def load_library() -> dict[str, Material]:
-    """The built-in materials of mrvalve/data/materials.yaml, keyed by id."""
+    """The built-in materials of mrvalve/data/materials.yaml, keyed by id (a fresh dict each call)."""
+    return dict(_parsed_library())
+
+
+@functools.cache
+def _parsed_library() -> dict[str, Material]:
+    """The library parsed once per process (materials are frozen; callers get copies of the mapping)."""
     text = (resources.files("mrvalve") / "data" / "materials.yaml").read_text("utf-8")
     entries = yaml.safe_load(text)["materials"]
     library: dict[str, Material] = {}

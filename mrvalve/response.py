@@ -148,12 +148,56 @@ def step_response(
     scale = max(float(np.max(np.abs(steady))), float(np.max(np.abs(i0))))
     if np.max(np.abs(i0 - steady)) <= SETTLE_RTOL * scale or scale == 0.0:
         raise MrvalveError("the initial currents already equal the steady currents: nothing steps")
-    sol = _integrate(table, lmat, closed, r_total, v[closed], i0, steady, scale, duration)
-    t = np.unique(np.concatenate([sol.t, np.linspace(0.0, sol.t[-1], N_SAMPLES)]))
-    currents = np.zeros((len(t), len(names)))
-    currents[:, closed] = sol.sol(t).T
+    if len(closed) == 1:
+        t, alone = _single_coil(table, lmat, int(closed[0]), float(r_total[0]), i0, float(steady[closed[0]]),
+                                scale, duration)
+        currents = np.zeros((len(t), len(names)))
+        currents[:, closed[0]] = alone
+    else:
+        sol = _integrate(table, lmat, closed, r_total, v[closed], i0, steady, scale, duration)
+        t = np.unique(np.concatenate([sol.t, np.linspace(0.0, sol.t[-1], N_SAMPLES)]))
+        currents = np.zeros((len(t), len(names)))
+        currents[:, closed] = sol.sol(t).T
     driven = tuple(n for n in names if n in voltages)
     return StepResponse(t, currents, names, driven, steady)
+
+
+def _single_coil(table: Table, lmat: InductanceFn, k: int, r_total: float, i0: np.ndarray, steady: float,
+                 scale: float, duration: float | None) -> tuple[np.ndarray, np.ndarray]:
+    """(t s, i A) of the only closed coil, by the exact quadrature t(i) = ∫ L_d(i')/(V − R·i') di'.
+
+    L_d is the table's, linear between its nodes as the interpolator has it,
+    so each piece integrates in closed form: with w = I∞ − i,
+    Δt = [(L0 + b·w0)·ln(w0/w1) − b·(w0 − w1)]/R, b the slope of L_d.
+    """
+    start = float(i0[k])
+    span = steady - start
+    axis = table.axes[k]
+    nodes = (axis - start) / span
+    progress = np.unique(np.concatenate([
+        np.linspace(0.0, 0.99, 2000), 1.0 - np.geomspace(1e-2, SETTLE_RTOL * scale / abs(span) * 1e-3, 1000),
+        nodes[(nodes > 0.0) & (nodes < 1.0)],
+    ]))
+    i = start + span * progress
+    point = i0.copy()
+    at_nodes = np.empty(len(axis))
+    for j, current in enumerate(axis):  # the interpolant is linear in i_k between the axis' nodes
+        point[k] = current
+        at_nodes[j] = lmat(point)[k, k]
+    inductance = np.interp(i, axis, at_nodes)
+    if np.any(inductance <= 0.0):
+        raise MrvalveError(f"the table's incremental inductance of coil {table.coil_names[k]!r} is not positive")
+    w = steady - i
+    w0, w1, l0 = w[:-1], w[1:], inductance[:-1]
+    slope = np.diff(inductance) / np.diff(i)
+    dt = ((l0 + slope * w0) * np.log(w0 / w1) - slope * (w0 - w1)) / r_total
+    t = np.concatenate([[0.0], np.cumsum(dt)])
+    settled = float(np.interp(SETTLE_RTOL * scale / abs(span), (1.0 - progress)[::-1], t[::-1]))
+    if duration is not None and duration <= 0:
+        raise MrvalveError(f"duration must be positive, not {duration:g} s")
+    t_end = settled if duration is None else float(duration)
+    samples = np.unique(np.concatenate([t[t < t_end], np.linspace(0.0, t_end, N_SAMPLES)]))
+    return samples, np.interp(samples, t, i, right=steady)
 
 
 def _closed_coils(names: tuple[str, ...], rs: np.ndarray, v: np.ndarray, i0: np.ndarray,
