@@ -316,3 +316,62 @@ def _table_for(design, folder: Path | None):
 
 if __name__ == "__main__":  # pragma: no cover
     app()
+
+
+@app.command()
+def reconcile(
+    config: Annotated[Path, typer.Argument(help="valve config (YAML): the model to reconcile")],
+    data: Annotated[list[Path], typer.Argument(help="measured CSV files (ΔP–flow, current step, gap field, "
+                                                     "pressure step; units in the column names)")],
+    as_json: Annotated[bool, typer.Option("--json", help="print one JSON object instead of the report")] = False,
+    out: Annotated[Path | None, typer.Option(help="output folder (default results/reconcile/<valve name>)")] = None,
+    max_effects: Annotated[int | None, typer.Option(help="name at most this many effects (default: the "
+                                                         "config's reconcile.max_effects, else 3)")] = None,
+    effects: Annotated[str | None, typer.Option(help="comma-separated candidate effect ids (default: all)")] = None,
+    plot: Annotated[bool, typer.Option(help="write before/after figures")] = True,
+) -> None:
+    """Find where model and measurements disagree, name the missing effect, add it and show the gap shrink."""
+    from .fileio import atomic_write_text
+    from .measured import read_measurements
+    from .reconcile import reconcile as run_reconcile
+    from .reconcile import reconcile_settings
+    from .reconcilereport import reconciled_config, report_text, summary, write_config
+
+    try:
+        design = load_design(config)
+        measurements = read_measurements(data, [c.name for c in design.geometry.coils])
+        candidates = [e.strip() for e in effects.split(",") if e.strip()] if effects else None
+        settings = reconcile_settings(design, max_effects, candidates)
+        folder = out if out is not None else Path("results") / "reconcile" / design.name
+        folder.mkdir(parents=True, exist_ok=True)
+        with _status() as status:
+            result = run_reconcile(design, measurements, settings, cache_dir=folder / "tables", progress=status)
+    except MrvalveError as exc:
+        _fail(exc)
+    info = summary(result)
+    updated = reconciled_config(result, [str(p) for p in data])
+    written = [write_config(updated, folder / f"{design.name}_reconciled.yaml"),
+               atomic_write_text(folder / "report.md", report_text(info)),
+               atomic_write_text(folder / "reconcile.json", json.dumps(info, indent=1))]
+    if plot:
+        from .reconcileplots import reconcile_plots
+
+        written += reconcile_plots(result, folder / "plots")
+    if as_json:
+        info["written"] = [str(p) for p in written]
+        json.dump(info, sys.stdout, allow_nan=False)
+        sys.stdout.write("\n")
+    else:
+        typer.echo(report_text(info))
+        typer.echo(f"updated config: {written[0]}\nreport: {written[1]}")
+        if plot:
+            typer.echo(f"plots: {folder / 'plots'}")
+
+
+@contextmanager
+def _status() -> Iterator[Callable[[str], None]]:
+    """A one-line status on stderr naming the effect being fitted; yields a callback(effect id)."""
+    from rich.console import Console
+
+    with Console(stderr=True).status("fitting the baseline") as status:
+        yield lambda effect_id: status.update(f"fitting {effect_id}")

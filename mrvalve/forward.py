@@ -26,7 +26,7 @@ from .response import step_response
 from .solve import point_solver
 from .tables import Table, build_table, load_table, save_table
 
-TRANSIENT_STEPS = 60  # time steps of an eddy-current run (geometric from 1 µs): t63 within 0.5 % of 90
+TRANSIENT_STEPS = 40  # time steps of an eddy-current run (geometric from 1 µs): t63 within 1 % of 90 steps
 CURRENT_MARGIN = 1.3  # table reach beyond the largest measured or steady current
 POSITIVE_POINTS = 9  # table points from 0 A to the reach, per coil
 NEGATIVE_POINTS = 2  # below 0 A for valves with several coils (induced currents)
@@ -126,17 +126,25 @@ class Forward:
         return (*_lumped_step(ctx, voltages, duration, flow), flow)
 
     def _transient_step(self, ctx: Context, voltages, duration, flow):
+        """The eddy-current run, cached by what it depends on; the pressure is worked out from its gap profiles."""
         from .evaluate import eddy_current_model
 
-        key = (field_hash(ctx.design.raw), ctx.spec.response.steel_conductivity)
+        coils = ctx.design.geometry.coils
+        key = (field_hash(ctx.design.raw), ctx.spec.response.steel_conductivity, tuple(sorted(voltages.items())),
+               duration, tuple((c.resistance, c.source_resistance) for c in coils))
         if key not in self._transients:
-            self._transients = {key: eddy_current_model(ctx.design, ctx.spec)}  # keep one: they are large
-        model = self._transients[key]
-        model = type(model)(ctx.design, model.fd, model.conductivity, model.mass, model.loads)
-        tr = model.step(voltages, duration * (1 + 1e-9), flow=flow, steps=TRANSIENT_STEPS, idle="diode")
+            model = eddy_current_model(ctx.design, ctx.spec)
+            run = model.step(voltages, duration * (1 + 1e-9), flow=ctx.spec.hydraulics.response_flow,
+                             steps=TRANSIENT_STEPS, idle="diode")
+            if len(self._transients) > 64:
+                self._transients.clear()
+            self._transients[key] = run
+        tr = self._transients[key]
         if flow is None:
             return tr.t, tr.currents, None
-        field = lagged_field_dp(ctx.spec, ctx.annulus, ctx.table, ctx.probe, flow, tr.t, tr.field_dp,
+        quasi_static = np.array([pressure_drop_for(ctx.spec, ctx.annulus, flow, tr.gap_z, h).field[0]
+                                 for h in tr.gap_profile])
+        field = lagged_field_dp(ctx.spec, ctx.annulus, ctx.table, ctx.probe, flow, tr.t, quasi_static,
                                 tr.steady_currents)
         return tr.t, tr.currents, _off_state(ctx, flow) + field
 

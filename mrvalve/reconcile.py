@@ -13,8 +13,8 @@
    default: "very strong" evidence on Kass & Raftery's scale, a likelihood
    ratio of e⁵ ≈ 150 after the penalty); candidates within 2 of it are
    reported as indistinguishable on these data.
-4. This repeats for up to `max_effects` effects, or until the model is
-   within the noise.
+4. This repeats, with the named effects kept in and refitted, for up to
+   `max_effects` effects or until no candidate is significant.
 
 Confidence intervals (95 %) come from the Jacobian at the optimum, scaled by
 the reduced χ², in each parameter's fitting space (log for scale-like
@@ -26,15 +26,16 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.optimize import least_squares
 
-from .config import Design
+from .config import Design, design_from_dict
 from .designpoint import set_key
 from .effects import EFFECTS, Effect, Parameter
-from .errors import MrvalveError
+from .errors import ConfigError, MrvalveError
+from .evalspec import eval_spec
 from .forward import Forward
 from .measured import Measurement
 from .residuals import Gap, Region, abscissa, gap, measurement_noise, observed, systematic_regions
@@ -42,7 +43,7 @@ from .yamlsource import Section, Source
 
 SIGNIFICANCE = 10.0  # ΔBIC needed to name an effect
 INDISTINGUISHABLE = 2.0  # ΔBIC within which two candidates fit equally well
-AT_NOISE = 1.3  # normalised RMS below which (and with no systematic region) the search stops
+AT_NOISE = 1.3  # normalised RMS below which (with no systematic region) the model is "within the noise"
 FAILED_RESIDUAL = 1e3  # whitened residual of a point the model could not predict
 CI_Z = 1.959964  # two-sided 95 %
 
@@ -82,8 +83,10 @@ def reconcile_settings(design: Design, max_effects: int | None = None,
         if not bounds[0] < bounds[1]:
             raise sub.error("must be [lower, upper] with lower < upper (config units)", key)
         try:
-            set_key(copy.deepcopy(design.raw), key, bounds[0])
-        except (KeyError, IndexError, TypeError, ValueError) as exc:
+            eval_spec(design_from_dict(set_key(design.raw, key, bounds[0])))
+        except ConfigError as exc:
+            raise sub.error(f"cannot be fitted: {exc.key}: {exc.message}", key) from None
+        except MrvalveError as exc:
             raise sub.error(f"is not a key path of this config: {exc}", key) from None
         free.append(FreeParameter(key, bounds[0], bounds[1]))
     ids = tuple(candidates) if candidates is not None else (
@@ -190,7 +193,7 @@ def reconcile(design: Design, measurements: Sequence[Measurement], settings: Set
     skipped = _skipped(design, measurements, settings)
     rounds: list[Round] = []
     current = baseline
-    while len(current.effects) < settings.max_effects and not current.at_noise:
+    while len(current.effects) < settings.max_effects:
         candidates = []
         for effect_id in settings.candidates:
             if effect_id in current.effects or effect_id in skipped:
@@ -201,6 +204,9 @@ def reconcile(design: Design, measurements: Sequence[Measurement], settings: Set
         candidates.sort(key=lambda c: -c.delta_bic)
         best = candidates[0] if candidates else None
         chosen = best.id if best is not None and best.delta_bic >= settings.significance else None
+        if chosen is not None and current.effects:  # screened with the earlier effects held: now refit all
+            best = _polished(fitter, current, best)
+            candidates[0] = best
         alternatives = tuple(c.id for c in candidates[1:] if chosen and c.delta_bic >= best.delta_bic
                              - INDISTINGUISHABLE)
         rounds.append(Round(current, tuple(candidates), chosen, alternatives))
@@ -225,11 +231,22 @@ def _skipped(design: Design, measurements: Sequence[Measurement], settings: Sett
 
 
 def _try(fitter: _Fitter, current: ModelFit, effect_id: str) -> Candidate:
+    """The current model plus one effect, only the new effect's parameters fitted (screening)."""
     try:
-        fit = fitter.fit(current.effects + (effect_id,), current.values)
+        fit = fitter.fit(current.effects + (effect_id,), current.values, held=frozenset(current.values))
     except MrvalveError as exc:
         return Candidate(effect_id, None, -math.inf, f"could not be fitted: {exc}")
+    fit = replace(fit, intervals={**fit.intervals, **current.intervals})  # held: as fitted before
     return Candidate(effect_id, fit, current.bic - fit.bic)
+
+
+def _polished(fitter: _Fitter, current: ModelFit, screened: Candidate) -> Candidate:
+    """The chosen candidate with every parameter of the model refitted together."""
+    try:
+        fit = fitter.fit(screened.fit.effects, screened.fit.values)
+    except MrvalveError:
+        return screened
+    return screened if fit.bic > screened.fit.bic else Candidate(screened.id, fit, current.bic - fit.bic)
 
 
 def _verdict(baseline: ModelFit, final: ModelFit, rounds: list[Round]) -> str:
@@ -290,28 +307,36 @@ class _Fitter:
             self._fixed = self.forward.predict(self.configured((), {}) if not self.free else self.design.raw)
         return self._fixed
 
-    def fit(self, effects: tuple[str, ...], start: dict[str, float] | None = None) -> ModelFit:
-        params = self.parameters(effects)
+    def fit(self, effects: tuple[str, ...], start: dict[str, float] | None = None,
+            held: frozenset[str] = frozenset()) -> ModelFit:
+        """Fit the parameters of `effects` (and the free ones), starting from `start`; `held` ones stay there."""
+        start = start or {}
+        every = self.parameters(effects)
+        params = [(name, p) for name, p in every if name not in held]
         touched = self.touched(effects)
-        x0 = np.array([p.to_fit((start or {}).get(name, p.initial)) for name, p in params])
+        held_values = {name: start[name] for name in held if name in start}
+        x0 = np.array([p.to_fit(start.get(name, p.initial)) for name, p in params])
         if params:
-            x, jac, cost = self._least_squares(effects, params, touched, x0)
+            x, jac, cost = self._least_squares(effects, params, touched, x0, held_values)
         else:
             x, jac, cost = x0, np.zeros((0, 0)), math.nan
-        values = {name: p.from_fit(u) for (name, p), u in zip(params, x, strict=True)}
+        values = {**held_values, **{name: p.from_fit(u) for (name, p), u in zip(params, x, strict=True)}}
+        values = {name: values[name] for name, _ in every}
         raw = self.configured(effects, values)
         predictions = dict(self.fixed())
         if touched:
             predictions.update(self.forward.predict(raw, touched))
-        return self._model(effects, values, _intervals(params, x, jac, cost, touched, self.data), raw, predictions)
+        intervals = _intervals(params, x, jac, cost, touched, self.data)
+        intervals = {name: intervals.get(name, (values[name], values[name])) for name, _ in every}
+        return self._model(effects, values, intervals, raw, predictions)
 
-    def _least_squares(self, effects, params, touched, x0):
+    def _least_squares(self, effects, params, touched, x0, held_values):
         lower = np.array([p.fit_bounds[0] for _, p in params])
         upper = np.array([p.fit_bounds[1] for _, p in params])
         sizes = [len(self.data[k]) for k in touched]
 
         def whitened(x: np.ndarray) -> np.ndarray:
-            values = {name: p.from_fit(u) for (name, p), u in zip(params, x, strict=True)}
+            values = {**held_values, **{name: p.from_fit(u) for (name, p), u in zip(params, x, strict=True)}}
             try:
                 pred = self.forward.predict(self.configured(effects, values), touched)
             except MrvalveError:
@@ -319,20 +344,23 @@ class _Fitter:
             return np.concatenate([(pred[k] - self.data[k]) / self.noise[k] for k in touched])
 
         best = None
-        starts = _starts(x0, lower, upper, expensive=self._expensive(effects, touched))
+        expensive = self._expensive(effects, touched)
+        starts = _starts(x0, lower, upper, expensive=expensive)
         if len(x0) == 1:  # a coarse scan first: one-parameter effects are often far from their initial guess
-            grid = [np.array([u]) for u in np.linspace(lower[0], upper[0], 5)] + starts
+            grid = [np.array([u]) for u in np.linspace(lower[0], upper[0], 4 if expensive else 7)] + starts
             starts = [min(grid, key=lambda x: float(np.sum(whitened(x) ** 2)))]
         for start in starts:
             res = least_squares(whitened, start, bounds=(lower, upper), x_scale="jac", diff_step=1e-4,
-                                max_nfev=30 * len(x0), xtol=1e-6, ftol=1e-8)
+                                max_nfev=(12 if expensive else 30) * len(x0), xtol=1e-6, ftol=1e-8)
             if best is None or res.cost < best.cost:
                 best = res
         return best.x, best.jac, float(best.cost)
 
     def _expensive(self, effects, touched) -> bool:
+        """True when a prediction needs new field solutions (eddy-current runs or tables)."""
         kinds = {self.forward.measurements[k].kind for k in touched}
-        return bool(kinds & {"current_step", "dp_step"}) or any(EFFECTS[e].magnetic for e in effects)
+        transient = "eddy_currents" in effects or self.forward.base.raw.get("response", {}).get("model") == "transient"
+        return bool(kinds & {"current_step", "dp_step"}) and transient or any(EFFECTS[e].magnetic for e in effects)
 
     def _model(self, effects, values, intervals, raw, predictions) -> ModelFit:
         names = self.design.geometry.coils

@@ -53,8 +53,8 @@ def campaign(design: Design, kinds: Sequence[str] = KINDS, duration: float = 0.5
              flows: int = 11) -> tuple[Measurement, ...]:
     """Measurement templates (values zero) for `design`: which points a rig would record.
 
-    ΔP–flow at 0.02…0.5 L/s in the off state, each coil alone and all coils
-    on; a step of each supplied coil alone (`samples` points over `duration`
+    ΔP–flow at 0.02…0.5 L/s in the off state, each coil alone at half and
+    full operating current, and all coils on; a step of each supplied coil alone (`samples` points over `duration`
     s, denser early); the gap field of each coil alone from 0 to its
     operating current; the pressure build-up after stepping all supplied
     coils at the response flow.
@@ -66,7 +66,7 @@ def campaign(design: Design, kinds: Sequence[str] = KINDS, duration: float = 0.5
     t = np.unique(np.concatenate([np.geomspace(2e-4, duration, samples // 2), np.linspace(0, duration, samples // 2)]))
     out: list[Measurement] = []
     if "dp_flow" in kinds:
-        states = [np.zeros(n)] + [np.where(np.arange(n) == k, on, 0.0) for k in range(n)]
+        states = [np.zeros(n)] + [np.where(np.arange(n) == k, level * on, 0.0) for k in range(n) for level in (0.5, 1)]
         if n > 1:
             states.append(on)
         q = np.linspace(0.02, 0.5, flows) * LPS

@@ -187,6 +187,8 @@ class TransientResult:
     emf: np.ndarray  # (n_t, N) V, source voltage in each coil's circuit
     gap_h_active: np.ndarray  # A/m
     gap_h_mean: np.ndarray  # A/m
+    gap_z: np.ndarray  # m, heights of the gap probe's samples
+    gap_profile: np.ndarray  # (n_t, n_z) A/m, |H| along the gap probe at every sample
     field_dp: np.ndarray  # Pa at `flow`; nan without a gap fluid
     flow: float  # m³/s
     eddy_power: np.ndarray  # W
@@ -665,7 +667,8 @@ def _result(model: TransientModel, on: tuple[_Drive, ...], runs: list[_Phase], f
     t, currents, lam, eddy, stored, emf = (_joined(runs, a) for a in ("t", "currents", "lam", "eddy", "stored", "emf"))
     psi = [p for k, r in enumerate(runs) for p in (r.psi if k == 0 else r.psi[1:])]
     drop, flow = _pressure_model(design, flow)
-    signals = _gap_signals([_probe(model, p) for p in psi], drop)
+    probes = [_probe(model, p) for p in psi]
+    signals = _gap_signals(probes, drop)
     steady = np.array([d.steady for d in on])
     static = model.static(steady)
     final = {k: float(v[0]) for k, v in _gap_signals([static.probes[0]], drop).items()}
@@ -689,6 +692,8 @@ def _result(model: TransientModel, on: tuple[_Drive, ...], runs: list[_Phase], f
         emf=emf,
         gap_h_active=signals["field"],
         gap_h_mean=signals["field_mean"],
+        gap_z=probes[0].z,
+        gap_profile=np.array([p.h for p in probes]),
         field_dp=signals["pressure"],
         flow=flow,
         eddy_power=eddy,
