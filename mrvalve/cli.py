@@ -356,7 +356,7 @@ def reconcile(
     if plot:
         from .reconcileplots import reconcile_plots
 
-        written += reconcile_plots(result, folder / "plots")
+        written += reconcile_plots(result, folder / "plots", folder / "tables")
     if as_json:
         info["written"] = [str(p) for p in written]
         json.dump(info, sys.stdout, allow_nan=False)

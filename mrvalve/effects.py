@@ -42,7 +42,7 @@ class Parameter:
         return math.log(value) if self.log else value
 
     def from_fit(self, u: float) -> float:
-        return math.exp(u) if self.log else u
+        return float(math.exp(u) if self.log else u)
 
     @property
     def fit_bounds(self) -> tuple[float, float]:

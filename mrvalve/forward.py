@@ -33,11 +33,15 @@ NEGATIVE_POINTS = 2  # below 0 A for valves with several coils (induced currents
 
 
 def field_hash(raw: dict) -> str:
-    """Hash of what the static field depends on: the magnetic sections without coil temperatures and supplies."""
+    """Hash of what the static field depends on: the magnetic sections without coil temperatures, supplies
+    and material conductivities."""
     magnetic = copy.deepcopy({k: raw[k] for k in MAGNETIC_SECTIONS if k in raw})
     for coil in magnetic.get("coils", []):
         coil.pop("temperature_C", None)
         coil.pop("supply", None)
+    for spec in (magnetic.get("materials") or {}).values():
+        if isinstance(spec, dict):
+            spec.pop("conductivity", None)
     return config_hash(magnetic)
 
 
@@ -130,8 +134,9 @@ class Forward:
         from .evaluate import eddy_current_model
 
         coils = ctx.design.geometry.coils
-        key = (field_hash(ctx.design.raw), ctx.spec.response.steel_conductivity, tuple(sorted(voltages.items())),
-               duration, tuple((c.resistance, c.source_resistance) for c in coils))
+        key = (field_hash(ctx.design.raw), config_hash(ctx.design.raw.get("materials") or {}),
+               ctx.spec.response.steel_conductivity, tuple(sorted(voltages.items())), duration,
+               tuple((c.resistance, c.source_resistance) for c in coils))
         if key not in self._transients:
             model = eddy_current_model(ctx.design, ctx.spec)
             run = model.step(voltages, duration * (1 + 1e-9), flow=ctx.spec.hydraulics.response_flow,

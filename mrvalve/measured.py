@@ -18,7 +18,8 @@ may also write decimal commas, ``1,5``).
 
 Step files may have a YAML sidecar with the same stem (``step.csv`` →
 ``step.yaml``) with the keys ``coil``, ``voltage_V``, ``voltages_V``
-(coil → V), ``flow_lps`` and ``notes``.
+(coil → V), ``flow_lps``, ``noise_A`` / ``noise_bar`` (the σ of one reading,
+when known: otherwise reconciliation estimates it from the data) and ``notes``.
 """
 
 from __future__ import annotations
@@ -64,7 +65,7 @@ _TAKES = {
     "field": "H_* and at least one I_<coil>",
     "dp_step": "t_* and dp_*, optionally flow_*, coil, voltage_V and V_<coil>",
 }
-_SIDECAR_KEYS = ("coil", "voltage_V", "voltages_V", "flow_lps", "notes")
+_SIDECAR_KEYS = ("coil", "voltage_V", "voltages_V", "flow_lps", "noise_A", "noise_bar", "notes")
 
 Key = tuple[str, str | None]  # (quantity, coil)
 Cols = dict[Key, "_Column"]
@@ -103,6 +104,7 @@ class CurrentStep:
     voltages: dict[str, float]  # V, includes `coil`; coils not listed are idle
     lines: np.ndarray
     kind: str = "current_step"
+    noise: float | None = None  # A, σ of a reading when known (sidecar noise_A), else estimated from the data
 
     @property
     def label(self) -> str:
@@ -137,6 +139,7 @@ class PressureStep:
     voltages: dict[str, float]  # V, the stepped coils
     lines: np.ndarray
     kind: str = "dp_step"
+    noise: float | None = None  # Pa, σ of a reading when known (sidecar noise_bar), else estimated from the data
 
     @property
     def label(self) -> str:
@@ -182,6 +185,7 @@ class _Sidecar:
     voltage: float | None = None  # V, of the measured coil
     voltages: dict[str, float] = field(default_factory=dict)  # V
     flow: float | None = None  # m³/s
+    noise: dict[str, float] = field(default_factory=dict)  # "A" / "bar" → σ in SI (A, Pa)
 
     def where(self, key: str) -> str:
         return f"{self.path} (key {key})"
@@ -496,12 +500,20 @@ def _load_sidecar(csv_path: str, coils: Sequence[str]) -> _Sidecar:
     flow_lps = _yaml_number(shown, "flow_lps", raw.get("flow_lps"))
     if flow_lps is not None and flow_lps < 0:
         raise DataError(f"{shown} (key flow_lps): flow {flow_lps:g} is negative; give its magnitude (≥ 0)")
+    noise = {}
+    for unit, scale in (("A", 1.0), ("bar", 1e5)):
+        sigma = _yaml_number(shown, f"noise_{unit}", raw.get(f"noise_{unit}"))
+        if sigma is not None:
+            if sigma <= 0:
+                raise DataError(f"{shown} (key noise_{unit}): the noise σ must be > 0 {unit}")
+            noise[unit] = sigma * scale
     return _Sidecar(
         shown,
         coil,
         _yaml_number(shown, "voltage_V", raw.get("voltage_V")),
         _yaml_voltages(shown, raw.get("voltages_V"), coils),
         None if flow_lps is None else flow_lps / 1000,
+        noise,
     )
 
 
@@ -639,7 +651,7 @@ def _current_step(tab: _Table, cols: Cols, vals: Vals, coils: Sequence[str]) -> 
     pairs = _voltage_sources(tab, cols, vals, side)
     coil = _explicit_coil(tab, cols, vals, side, coils) or _inferred_coil(tab, side, pairs, coils)
     volts = _drive(tab, side, coil, pairs + _coil_voltage(tab, cols, vals, side, coil), coils)
-    return CurrentStep(tab.path, t, vals[("current", None)], coil, volts, _lines(tab))
+    return CurrentStep(tab.path, t, vals[("current", None)], coil, volts, _lines(tab), noise=side.noise.get("A"))
 
 
 def _pressure_step(tab: _Table, cols: Cols, vals: Vals, coils: Sequence[str]) -> PressureStep:
@@ -648,7 +660,8 @@ def _pressure_step(tab: _Table, cols: Cols, vals: Vals, coils: Sequence[str]) ->
     flow = _step_flow(tab, cols, vals, side)
     coil = _explicit_coil(tab, cols, vals, side, coils)
     pairs = _voltage_sources(tab, cols, vals, side) + _coil_voltage(tab, cols, vals, side, coil)
-    return PressureStep(tab.path, t, vals[("dp", None)], flow, _drive(tab, side, coil, pairs, coils), _lines(tab))
+    return PressureStep(tab.path, t, vals[("dp", None)], flow, _drive(tab, side, coil, pairs, coils), _lines(tab),
+                        noise=side.noise.get("bar"))
 
 
 _BUILDERS: dict[str, Callable[[_Table, Cols, Vals, Sequence[str]], Measurement]] = {

@@ -76,7 +76,13 @@ def observed(m: Measurement) -> np.ndarray:
 
 
 def measurement_noise(m: Measurement) -> float:
-    """σ of a measurement (its unit), pooled over its series; a tiny floor keeps exact data usable."""
+    """σ of a measurement (its unit): as given with the data, else pooled over its series from the data.
+
+    A tiny floor keeps exact (noise-free) data usable.
+    """
+    given = getattr(m, "noise", None)
+    if given is not None:
+        return float(given)
     y, x = observed(m), abscissa(m)
     deviations = []
     for rows in _groups(m):
@@ -175,7 +181,7 @@ def systematic_regions(m: Measurement, model: np.ndarray, noise: float, coil_nam
         runs: list[list[np.ndarray]] = []
         previous = 0.0
         for b in (rows[b] for b in _bins(m, x[rows])):
-            z = _z(residual[b], noise) if len(b) >= 2 else 0.0
+            z = _z(residual[b], noise)
             if abs(z) <= Z_SYSTEMATIC:
                 previous = 0.0
                 continue

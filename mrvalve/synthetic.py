@@ -10,12 +10,13 @@ and returns measurements in the readers' dataclasses.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 
 import numpy as np
 
-from .config import Design
+from .config import Design, design_from_dict, load_design
 from .effects import EFFECTS
 from .evalspec import LPS, eval_spec
 from .forward import Forward
@@ -120,3 +121,49 @@ def _with_values(m: Measurement, y: np.ndarray) -> Measurement:
     if isinstance(m, CurrentStep):
         return replace(m, current=y)
     return replace(m, h=np.maximum(y, 0.0))
+
+
+def with_linear_steel(design: Design, mu_r: float = 1500.0) -> Design:
+    """`design` with every steel part made of one linear steel of relative permeability `mu_r` (no saturation).
+
+    The model a FEMM user starts from; the baseline for hidden core saturation.
+    """
+    raw = copy.deepcopy(design.raw)
+    steels = sorted({r.material for r in design.geometry.regions if design.materials[r.material].kind == "steel"})
+    raw.setdefault("materials", {})["steel_linear"] = {"like": steels[0], "mu_r": mu_r}
+    for key, material in raw["geometry"]["materials"].items():
+        if material in steels:
+            raw["geometry"]["materials"][key] = "steel_linear"
+    return design_from_dict(raw, f"{design.source} (linear steel)")
+
+
+STATIC = ("dp_flow",)
+STEPS = ("current_step", "dp_step")
+HIDDEN_EFFECT_CASES: dict[str, tuple[str, tuple[str, ...]]] = {
+    # effect id → (valve config, or "linear": the original valve with linear steel; measurement kinds)
+    "shear_thinning": ("configs/original_single_coil.yaml", STATIC),
+    "minor_losses": ("configs/original_single_coil.yaml", STATIC),
+    "yield_stress_scale": ("configs/original_single_coil.yaml", STATIC),
+    "flow_field_loss": ("configs/original_single_coil.yaml", STATIC),
+    "friction_offset": ("configs/original_single_coil.yaml", STATIC),
+    "core_saturation": ("linear", ("dp_flow", "field")),
+    "eddy_currents": ("configs/original_single_coil.yaml", STEPS),
+    "coil_heating": ("configs/dual_coil_051.yaml", ("current_step",)),  # two coils tell heating from a source R
+    "source_resistance": ("configs/dual_coil_051.yaml", ("current_step",)),
+    "fluid_compressibility": ("configs/original_single_coil.yaml", STEPS),
+    "chain_formation": ("configs/original_single_coil.yaml", STEPS),
+}
+"""Which valve and which rig tests reveal each effect: the campaigns of the hidden-effect tests and benchmark."""
+
+NULL_CASES: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("configs/original_single_coil.yaml", ("dp_flow", "field", "current_step", "dp_step")),
+    ("configs/dual_coil_051.yaml", ("dp_flow", "current_step")),
+    ("linear", ("dp_flow", "field")),
+)
+
+
+def case_design(which: str) -> Design:
+    """The design of a case: a config path, or "linear" for the original valve with linear steel."""
+    if which == "linear":
+        return with_linear_steel(load_design("configs/original_single_coil.yaml"))
+    return load_design(which)

@@ -372,3 +372,17 @@ def test_not_utf8_names_file_and_line(tmp_path):
     path.write_bytes(b"flow_lps,dp_bar\n0,0\n1,1 \xb0C\n")
     with pytest.raises(DataError, match=r"latin\.csv:3: .*UTF-8"):
         read_measurement(path, COILS)
+
+
+def test_sidecar_noise_is_read_in_si(tmp_path):
+    csv = tmp_path / "step.csv"
+    csv.write_text("t_s,current_A\n0,0\n0.01,0.5\n0.02,0.8\n")
+    (tmp_path / "step.yaml").write_text("coil: small\nvoltage_V: 12\nnoise_A: 0.02\n")
+    assert read_measurement(csv, ("small", "large")).noise == 0.02
+    dp = tmp_path / "dp.csv"
+    dp.write_text("t_s,dp_bar\n0,1\n0.01,2\n0.02,3\n")
+    (tmp_path / "dp.yaml").write_text("voltages_V: {small: 12}\nflow_lps: 0.2\nnoise_bar: 0.1\n")
+    assert read_measurement(dp, ("small", "large")).noise == pytest.approx(1e4)
+    (tmp_path / "dp.yaml").write_text("voltages_V: {small: 12}\nflow_lps: 0.2\nnoise_bar: -1\n")
+    with pytest.raises(DataError, match="noise_bar"):
+        read_measurement(dp, ("small", "large"))

@@ -23,28 +23,27 @@ from mrvalve.effects import EFFECTS, saturating_bh
 from mrvalve.evalspec import eval_spec
 from mrvalve.measured import write_measurement
 from mrvalve.reconcile import reconcile, reconcile_settings
-from mrvalve.synthetic import PLAUSIBLE, campaign, draw_strength, synthesise
+from mrvalve.synthetic import (
+    HIDDEN_EFFECT_CASES,
+    NULL_CASES,
+    PLAUSIBLE,
+    STATIC,
+    STEPS,
+    campaign,
+    case_design,
+    draw_strength,
+    synthesise,
+)
 
 ORIGINAL = "configs/original_single_coil.yaml"
 DUAL = "configs/dual_coil_051.yaml"
 NOISE = 0.005
 AT_NOISE = 1.25  # final RMS residual / noise σ
 
-STATIC = ("dp_flow",)
-STEPS = ("current_step", "dp_step")
-
 
 @pytest.fixture(scope="module")
 def cache(tmp_path_factory):
     return tmp_path_factory.mktemp("reconcile_tables")
-
-
-def linear_steel() -> object:
-    """The original valve with its EN24 replaced by a linear steel of μr 1500 (a FEMM user's first model)."""
-    raw = yaml.safe_load(Path(ORIGINAL).read_text())
-    raw["materials"] = {"steel_linear": {"like": "en24", "mu_r": 1500}}
-    raw["geometry"]["materials"].update({"core": "steel_linear", "poles": "steel_linear", "housing": "steel_linear"})
-    return design_from_dict(raw, "linear_steel.yaml")
 
 
 def run_case(design, hidden_ids, kinds, cache, seed, noise=NOISE):
@@ -67,33 +66,15 @@ def assert_found(hidden, rec):
     assert rec.final.gap < rec.baseline.gap
 
 
-CASES = {
-    "shear_thinning": (ORIGINAL, STATIC),
-    "minor_losses": (ORIGINAL, STATIC),
-    "yield_stress_scale": (ORIGINAL, STATIC),
-    "flow_field_loss": (ORIGINAL, STATIC),
-    "friction_offset": (ORIGINAL, STATIC),
-    "core_saturation": ("linear", ("dp_flow", "field")),
-    "eddy_currents": (ORIGINAL, STEPS),
-    "coil_heating": (DUAL, ("current_step",)),
-    "source_resistance": (DUAL, ("current_step",)),
-    "fluid_compressibility": (ORIGINAL, STEPS),
-    "chain_formation": (ORIGINAL, STEPS),
-}
-
-
-def _design(which):
-    return linear_steel() if which == "linear" else load_design(which)
-
-
 def test_every_effect_has_a_hidden_effect_case():
-    assert set(CASES) == set(EFFECTS) == set(PLAUSIBLE)
+    assert set(HIDDEN_EFFECT_CASES) == set(EFFECTS) == set(PLAUSIBLE)
 
 
-@pytest.mark.parametrize("effect_id", list(CASES))
+@pytest.mark.parametrize("effect_id", list(HIDDEN_EFFECT_CASES))
 def test_a_hidden_effect_is_named_and_the_gap_shrinks_to_the_noise(effect_id, cache):
-    which, kinds = CASES[effect_id]
-    hidden, rec = run_case(_design(which), [effect_id], kinds, cache, seed=sorted(CASES).index(effect_id))
+    which, kinds = HIDDEN_EFFECT_CASES[effect_id]
+    hidden, rec = run_case(case_design(which), [effect_id], kinds, cache,
+                           seed=sorted(HIDDEN_EFFECT_CASES).index(effect_id))
     assert_found(hidden, rec)
     if effect_id in named(rec):
         for name, true in hidden[effect_id].items():
@@ -109,17 +90,13 @@ def test_a_hidden_effect_is_named_and_the_gap_shrinks_to_the_noise(effect_id, ca
     (("coil_heating", "friction_offset"), DUAL, ("dp_flow", "current_step")),
 ])
 def test_two_hidden_effects_are_both_named(pair, which, kinds, cache):
-    hidden, rec = run_case(_design(which), list(pair), kinds, cache, seed=7)
+    hidden, rec = run_case(case_design(which), list(pair), kinds, cache, seed=7)
     assert_found(hidden, rec)
 
 
-@pytest.mark.parametrize("which, kinds, seed", [
-    (ORIGINAL, ("dp_flow", "field", "current_step", "dp_step"), 11),
-    (DUAL, ("dp_flow", "current_step"), 12),
-    ("linear", ("dp_flow", "field"), 13),
-])
-def test_no_hidden_effect_names_none(which, kinds, seed, cache):
-    _, rec = run_case(_design(which), [], kinds, cache, seed=seed)
+@pytest.mark.parametrize("which, kinds", NULL_CASES)
+def test_no_hidden_effect_names_none(which, kinds, cache):
+    _, rec = run_case(case_design(which), [], kinds, cache, seed=11 + NULL_CASES.index((which, kinds)))
     assert not rec.final.effects, rec.verdict
     assert "no effect" in rec.verdict
     assert rec.baseline.gap <= AT_NOISE
@@ -166,7 +143,8 @@ def test_core_saturation_curve_keeps_the_initial_slope_and_saturates():
     mu0 = 4e-7 * np.pi
     assert bh[1, 1] / bh[1, 0] == pytest.approx(mu0 * 1500, rel=1e-3)
     assert bh[-1, 1] - mu0 * bh[-1, 0] == pytest.approx(1.5, rel=2e-3)
-    raw = EFFECTS["core_saturation"].configured(linear_steel().raw, {"J_sat_T": 1.5}, linear_steel())
+    linear = case_design("linear")
+    raw = EFFECTS["core_saturation"].configured(linear.raw, {"J_sat_T": 1.5}, linear)
     steel = design_from_dict(raw).materials["steel_linear"]
     assert not steel.is_linear and steel.kind == "steel"
     assert "core_saturation" in reconcile_settings(load_design(ORIGINAL)).candidates
