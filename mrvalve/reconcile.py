@@ -347,8 +347,8 @@ class _Fitter:
         expensive = self._expensive(effects, touched)
         starts = _starts(x0, lower, upper, expensive=expensive)
         if len(x0) == 1:  # a coarse scan first: one-parameter effects are often far from their initial guess
-            grid = [np.array([u]) for u in np.linspace(lower[0], upper[0], 4 if expensive else 7)] + starts
-            starts = [min(grid, key=lambda x: float(np.sum(whitened(x) ** 2)))]
+            grid = starts + [np.array([u]) for u in np.linspace(lower[0], upper[0], 4 if expensive else 7)]
+            starts = [min(grid, key=lambda x: float(np.sum(whitened(x) ** 2)))]  # ties keep the given start
         for start in starts:
             res = least_squares(whitened, start, bounds=(lower, upper), x_scale="jac", diff_step=1e-4,
                                 max_nfev=(12 if expensive else 30) * len(x0), xtol=1e-6, ftol=1e-8)

@@ -6,13 +6,14 @@ import copy
 import math
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 from .effects import EFFECTS
 from .fileio import atomic_write_text
 from .measured import describe
 from .reconcile import ModelFit, Reconciliation
-from .residuals import Gap
+from .residuals import Gap, observed
 
 UNITS = {"dp_flow": ("bar", 1e-5), "dp_step": ("bar", 1e-5), "current_step": ("A", 1.0), "field": ("kA/m", 1e-3)}
 
@@ -69,6 +70,7 @@ def summary(rec: Reconciliation) -> dict:
                                   strict=True)
         ],
         "regions_before": [r.describe() for r in rec.baseline.regions],
+        "region_gaps": _region_gaps(rec),
         "regions_after": [r.describe() for r in rec.final.regions],
         "rounds": [
             {"candidates": [{"id": c.id, "delta_bic": _num(c.delta_bic),
@@ -82,6 +84,23 @@ def summary(rec: Reconciliation) -> dict:
         "not_applicable": dict(rec.skipped),
         "significance_delta_bic": rec.settings.significance,
     }
+
+
+def _region_gaps(rec: Reconciliation) -> list[dict]:
+    """RMS and max |model − data| over each of the baseline's systematic regions, before and after."""
+    out = []
+    labels = [m.label for m in rec.measurements]
+    for r in rec.baseline.regions:
+        k = labels.index(r.measurement)
+        m, rows = rec.measurements[k], list(r.rows)
+        unit, scale = UNITS[m.kind]
+        y = observed(m)[rows]
+        entry = {"region": r.describe(), "unit": unit}
+        for name, fit in (("before", rec.baseline), ("after", rec.final)):
+            res = (fit.datasets[k].prediction[rows] - y) * scale
+            entry[name] = {"rms": _num(np.sqrt(np.mean(res**2))), "max": _num(np.max(np.abs(res)))}
+        out.append(entry)
+    return out
 
 
 def reconciled_config(rec: Reconciliation, data_files: list[str]) -> dict:
@@ -124,6 +143,11 @@ def report_text(info: dict) -> str:
     lines += [f"- `{m['file']}`: {m['what']}; noise σ ≈ {m['noise']:.3g} {m['unit']}" for m in info["measurements"]]
     lines += ["", "## Where the baseline model disagrees", ""]
     lines += [f"- {r}" for r in info["regions_before"]] or ["- nowhere beyond the noise"]
+    if info["region_gaps"]:
+        lines += ["", "| region | unit | RMS before | max before | RMS after | max after |",
+                  "|---|---|---:|---:|---:|---:|"]
+        lines += [f"| {g['region']} | {g['unit']} | {g['before']['rms']:.4g} | {g['before']['max']:.4g} | "
+                  f"{g['after']['rms']:.4g} | {g['after']['max']:.4g} |" for g in info["region_gaps"]]
     for k, r in enumerate(info["rounds"], start=1):
         lines += ["", f"## Round {k}: candidate effects (ΔBIC ≥ {info['significance_delta_bic']:g} to be named)", "",
                   "| effect | ΔBIC | gap (σ) | fitted |", "|---|---:|---:|---|"]
@@ -142,6 +166,10 @@ def report_text(info: dict) -> str:
                 if e["indistinguishable_from"] else ""
             lines.append(f"- **{e['id']}** — {e['meaning']}: {params}. ΔBIC {e['delta_bic']:.1f}; gap "
                          f"{e['gap_before']:.2f} σ → {e['gap_after']:.2f} σ.{alt}")
+    if info["free_parameters"]:
+        lines += ["", "## Free baseline parameters (reconcile.free)", ""]
+        lines += [f"- `{key}` = {p['value']:.4g} (95 % CI {p['ci95'][0]:.4g}…{p['ci95'][1]:.4g})"
+                  for key, p in info["free_parameters"].items()]
     lines += ["", "## Gap before and after", "", "| data | unit | RMS before | max before | RMS after | max after "
               "| RMS/σ before | RMS/σ after |", "|---|---|---:|---:|---:|---:|---:|---:|"]
     for m in info["measurements"]:

@@ -146,6 +146,7 @@ class Region:
     relative: float  # mean (model − data) / mean |data|
     z: float  # mean residual over its standard error
     timing: float  # steps: model time to reach the data's values / data time (nan otherwise)
+    rows: tuple[int, ...] = ()  # indices of its points in the measurement
 
     def describe(self) -> str:
         where = _span(self.quantity, self.lo, self.hi)
@@ -219,6 +220,7 @@ def _region(m, x, y, residual, model, noise, rows, setting, coil_names) -> Regio
         relative=float(np.mean(residual[rows]) / scale),
         z=_z(residual[rows], noise),
         timing=_timing(m, rows, model) if isinstance(m, CurrentStep | PressureStep) else math.nan,
+        rows=tuple(int(i) for i in rows),
     )
 
 
