@@ -28,7 +28,7 @@ from .tables import Table, build_table, load_table, save_table
 
 TRANSIENT_STEPS = 40  # time steps of an eddy-current run (geometric from 1 µs): t63 within 1 % of 90 steps
 CURRENT_MARGIN = 1.3  # table reach beyond the largest measured or steady current
-POSITIVE_POINTS = 9  # table points from 0 A to the reach, per coil
+POSITIVE_POINTS = 13  # table points from 0 A to the reach, per coil (step responses within ~0.6 %)
 NEGATIVE_POINTS = 2  # below 0 A for valves with several coils (induced currents)
 
 

@@ -89,11 +89,13 @@ def reconcile_settings(design: Design, max_effects: int | None = None,
         except MrvalveError as exc:
             raise sub.error(f"is not a key path of this config: {exc}", key) from None
         free.append(FreeParameter(key, bounds[0], bounds[1]))
+    from_config = candidates is None and sec.has("effects")
     ids = tuple(candidates) if candidates is not None else (
-        tuple(sec.child("effects").data) if sec.has("effects") else tuple(EFFECTS))
+        tuple(sec.child("effects").data or ()) if from_config else tuple(EFFECTS))
     unknown = [i for i in ids if i not in EFFECTS]
     if unknown:
-        raise MrvalveError(f"unknown effect {', '.join(map(repr, unknown))} (known: {', '.join(EFFECTS)})")
+        message = f"unknown effect {', '.join(map(repr, unknown))} (known: {', '.join(EFFECTS)})"
+        raise sec.error(message, "effects") if from_config else MrvalveError(message)
     return Settings(
         free=tuple(free),
         significance=sec.number("significance", SIGNIFICANCE, positive=True),
@@ -204,7 +206,7 @@ def reconcile(design: Design, measurements: Sequence[Measurement], settings: Set
         candidates.sort(key=lambda c: -c.delta_bic)
         best = candidates[0] if candidates else None
         chosen = best.id if best is not None and best.delta_bic >= settings.significance else None
-        if chosen is not None and current.effects:  # screened with the earlier effects held: now refit all
+        if chosen is not None and current.values:  # screened with the earlier parameters held: now refit all
             best = _polished(fitter, current, best)
             candidates[0] = best
         alternatives = tuple(c.id for c in candidates[1:] if chosen and c.delta_bic >= best.delta_bic

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.interpolate import CubicHermiteSpline
 from scipy.optimize import OptimizeResult  # what solve_ivp returns
 
 from .errors import MrvalveError
@@ -164,10 +165,12 @@ def step_response(
 
 def _single_coil(table: Table, lmat: InductanceFn, k: int, r_total: float, i0: np.ndarray, steady: float,
                  scale: float, duration: float | None) -> tuple[np.ndarray, np.ndarray]:
-    """(t s, i A) of the only closed coil, by the exact quadrature t(i) = ∫ L_d(i')/(V − R·i') di'.
+    """(t s, i A) of the only closed coil, by the quadrature t(i) = ∫ L_d(i')/(V − R·i') di'.
 
-    L_d is the table's, linear between its nodes as the interpolator has it,
-    so each piece integrates in closed form: with w = I∞ − i,
+    L_d(i) = dλ/di of the cubic Hermite interpolant of the table's λ and
+    L_incremental at its nodes (`_hermite_inductance`), sampled on a fine
+    grid of currents that crowds towards I∞; between samples L_d is taken
+    linear, so each piece integrates in closed form: with w = I∞ − i,
     Δt = [(L0 + b·w0)·ln(w0/w1) − b·(w0 − w1)]/R, b the slope of L_d.
     """
     start = float(i0[k])
@@ -179,12 +182,7 @@ def _single_coil(table: Table, lmat: InductanceFn, k: int, r_total: float, i0: n
         nodes[(nodes > 0.0) & (nodes < 1.0)],
     ]))
     i = start + span * progress
-    point = i0.copy()
-    at_nodes = np.empty(len(axis))
-    for j, current in enumerate(axis):  # the interpolant is linear in i_k between the axis' nodes
-        point[k] = current
-        at_nodes[j] = lmat(point)[k, k]
-    inductance = np.interp(i, axis, at_nodes)
+    inductance = _hermite_inductance(table, lmat, k, i0)(i)
     if np.any(inductance <= 0.0):
         raise MrvalveError(f"the table's incremental inductance of coil {table.coil_names[k]!r} is not positive")
     w = steady - i
@@ -198,6 +196,26 @@ def _single_coil(table: Table, lmat: InductanceFn, k: int, r_total: float, i0: n
     t_end = settled if duration is None else float(duration)
     samples = np.unique(np.concatenate([t[t < t_end], np.linspace(0.0, t_end, N_SAMPLES)]))
     return samples, np.interp(samples, t, i, right=steady)
+
+
+def _hermite_inductance(table: Table, lmat: InductanceFn, k: int, at: np.ndarray) -> Callable:
+    """L_d(i_k) (H) along coil k's axis, the other coils at `at` (A): dλ/di of the C¹ cubic through λ and L_d.
+
+    λ(i) of a saturating coil is smooth, but L_d falls steeply through the
+    knee; interpolating L_d linearly between 11 nodes puts the step response
+    10–20 % off, while the Hermite cubic of λ, which uses the exact L_d at
+    the nodes, is within 1 % with 9 nodes (tests/test_response.py).
+    """
+    axis = table.axes[k]
+    name = table.coil_names[k]
+    point = at.copy()
+    lam, slope = np.empty(len(axis)), np.empty(len(axis))
+    flux = grid_interpolator(table.axes, _quantity(table, f"{name}.flux_linkage"))
+    for j, current in enumerate(axis):
+        point[k] = current
+        lam[j] = flux(point.reshape(1, -1))[0]
+        slope[j] = lmat(point)[k, k]
+    return CubicHermiteSpline(axis, lam, slope).derivative()
 
 
 def _closed_coils(names: tuple[str, ...], rs: np.ndarray, v: np.ndarray, i0: np.ndarray,

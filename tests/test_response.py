@@ -52,16 +52,6 @@ def late_coil(l0=0.05, l1=0.5, i_c=0.6, w=0.08):
     return flux, lambda i: l0 + 0.5 * (l1 - l0) * (1.0 + np.tanh((i - i_c) / w))
 
 
-def separated_time(table, v, r_total, fraction) -> float:
-    """t(i) = ∫₀ⁱ L_d(i') / (V − R i') di' for one coil, with the table's own (piecewise linear) L_d."""
-    grid, ld = table.axes[0], table.quantities["c.L_incremental"]
-    top = fraction * v / r_total
-    knots = grid[(grid > 0) & (grid < top)]
-    value, _ = quad(lambda i: np.interp(i, grid, ld) / (v - r_total * i), 0.0, top, points=knots, limit=500,
-                    epsabs=0, epsrel=1e-10)
-    return value
-
-
 # -- linear circuits ------------------------------------------------------------------------------
 def test_linear_coil_reproduces_the_first_order_response():
     L, R, Rs, V = 0.5, 10.0, 2.0, 12.0
@@ -130,11 +120,21 @@ def test_step_times_follow_the_separated_integral(shape):
     table = single_coil_table(np.linspace(0.0, 1.0, 201), flux, incremental)
     resp = step_response(table, {"c": 12.0}, source_resistance={"c": 2.0})
     t63, t95 = resp.times(resp.current("c"))
-    assert t63 == pytest.approx(separated_time(table, 12.0, 12.0, 1 - math.exp(-1)), rel=1e-4)
-    assert t95 == pytest.approx(separated_time(table, 12.0, 12.0, 0.95), rel=1e-4)
-    # with the smooth L_d instead of the table's piecewise-linear one the times barely move
-    exact = quad(lambda i: incremental(i) / (12.0 - 12.0 * i), 0.0, 0.95, limit=200)[0]
-    assert t95 == pytest.approx(exact, rel=1e-3)
+    for t, level in ((t63, 1 - math.exp(-1)), (t95, 0.95)):
+        exact = quad(lambda i: incremental(i) / (12.0 - 12.0 * i), 0.0, level, limit=200, epsrel=1e-10)[0]
+        assert t == pytest.approx(exact, rel=1e-4)
+
+
+@pytest.mark.parametrize("shape", [tanh_coil, late_coil])
+def test_a_coarse_table_still_gives_the_step_times(shape):
+    """The one-coil response uses dλ/di of the Hermite cubic through the table's λ and L_d: 11 nodes (the
+    default grid) are within 1.5 %; linear interpolation of L_d was 10–20 % off on saturating valves."""
+    flux, incremental = shape()
+    table = single_coil_table(np.linspace(0.0, 1.0, 11), flux, incremental)
+    resp = step_response(table, {"c": 12.0}, source_resistance={"c": 2.0})
+    for t, level in zip(resp.times(resp.current("c")), (1 - math.exp(-1), 0.95), strict=True):
+        exact = quad(lambda i: incremental(i) / (12.0 - 12.0 * i), 0.0, level, limit=200, epsrel=1e-10)[0]
+        assert t == pytest.approx(exact, rel=0.015)
 
 
 def test_which_inductance_shape_makes_t95_exceed_three_secant_time_constants():
