@@ -5,7 +5,8 @@ the library is hidden once per seed at a random plausible strength
 (synthetic.PLAUSIBLE) in its campaign (synthetic.HIDDEN_EFFECT_CASES), and
 every null campaign (synthetic.NULL_CASES) is run with nothing hidden.
 
-    python benchmarks/bench_reconcile.py [--seeds 1] [--noise 0.005 0.02 0.05] [--jobs 2]
+    python benchmarks/bench_reconcile.py [--seeds 1] [--noise 0.005 0.02 0.05] [--jobs 2] [--out FILE]
+    python benchmarks/bench_reconcile.py --tables FILE [FILE ...]     # the tables of stored runs, combined
 
 Identified: the named effects are the hidden ones (or an alternative the
 report calls indistinguishable on those data). False alarm: a null case names
@@ -50,7 +51,14 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=1)
     parser.add_argument("--noise", type=float, nargs="+", default=[0.005, 0.02, 0.05])
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--out", type=Path, default=OUT)
+    parser.add_argument("--tables", type=Path, nargs="+", help="print the tables of stored runs and stop")
     args = parser.parse_args()
+    if args.tables:
+        rows = {(r["noise"], r["seed"], r["valve"], tuple(r["hidden"])): r
+                for f in args.tables for r in json.loads(f.read_text())["rows"]}  # a case run twice counts once
+        print(tables(list(rows.values())))
+        return
     cases = []
     for noise in args.noise:
         for seed in range(args.seeds):
@@ -58,8 +66,9 @@ def main() -> None:
             cases += [(w, k, (), noise, 1000 + 100 * seed + i) for i, (w, k) in enumerate(NULL_CASES)]
     t0 = time.perf_counter()
     rows = Parallel(n_jobs=args.jobs, verbose=5)(delayed(run)(*c) for c in cases)
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    OUT.write_text(json.dumps({"rows": rows, "wall_seconds": time.perf_counter() - t0}, indent=1, default=float))
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps({"rows": rows, "wall_seconds": time.perf_counter() - t0}, indent=1,
+                                   default=float))
     print(tables(rows))
 
 
@@ -81,8 +90,8 @@ def tables(rows: list[dict]) -> str:
         cells = []
         for n in noises:
             found = [r for r in rows if r["noise"] == n and list(r["hidden"]) == [effect]]
-            cells.append(", ".join("✓" if r["identified"] else f"✗ ({', '.join(r['named']) or 'none'})"
-                                   for r in found))
+            cells.append(" ".join("✓" if r["identified"] else f"✗ ({', '.join(r['named']) or 'none'})"
+                                  for r in found))
         lines.append(f"| {effect} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

@@ -15,7 +15,7 @@ geometry:
   coil_stack: radial
   materials: {core: en3a, poles: en3a, housing: en3a, spacer: spacer_aluminium, fluid: mrhccs4_b}
 materials:
-  spacer_aluminium: {like: aluminium}
+  spacer_aluminium: {like: aluminium, conductivity: 3.5e+7}   # S/m, the library value: a closed ring
 coils:
   - name: small
     turns: 200
