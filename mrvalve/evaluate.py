@@ -46,7 +46,7 @@ class CoilStep:
     voltages: dict[str, float]  # V, the stepped supplies
     response: StepResponse
     gap_h: np.ndarray  # A/m along the response
-    field_dp: np.ndarray  # Pa along the response, at the response flow
+    field_dp: np.ndarray  # Pa along the response at the response flow, through the configured pressure lags
     l_over_r: float  # s, secant L/(R+Rs) at the final current
     times: dict[str, tuple[float, float]]  # signal → (t63, t95), s
 
