@@ -41,10 +41,28 @@ class PointResult:
                 "error": self.error or ""}
 
 
+def _key_parts(path: str) -> list[str]:
+    """``a.b[2].c`` → ["a", "b", "[2]", "c"]."""
+    return re.findall(r"[^.\[\]]+|\[\d+\]", path)
+
+
+def get_key(raw: dict, path: str) -> Any:
+    """The value at key path `path` (``a.b[2].c``) of config `raw`, or None where it is not written."""
+    node: Any = raw
+    for part in _key_parts(path):
+        if part.startswith("[") and isinstance(node, list) and int(part[1:-1]) < len(node):
+            node = node[int(part[1:-1])]
+        elif not part.startswith("[") and isinstance(node, dict) and part in node:
+            node = node[part]
+        else:
+            return None
+    return node
+
+
 def set_key(raw: dict, path: str, value: Any) -> dict:
     """Copy of config `raw` with the value at key path `path` (``a.b[2].c``) replaced."""
     out = copy.deepcopy(raw)
-    parts = re.findall(r"[^.\[\]]+|\[\d+\]", path)
+    parts = _key_parts(path)
     if not parts:
         raise MrvalveError(f"empty key path {path!r}")
     node: Any = out

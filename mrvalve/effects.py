@@ -219,10 +219,3 @@ EFFECTS: dict[str, Effect] = {e.id: e for e in (
            (Parameter("dp0_bar", "bar", -20.0, 20.0, 0.0),), PRESSURES, _offset),
 )}
 
-
-def effect(effect_id: str) -> Effect:
-    """The effect of that id; a KeyError lists the known ids."""
-    try:
-        return EFFECTS[effect_id]
-    except KeyError:
-        raise KeyError(f"unknown effect {effect_id!r} (known: {', '.join(EFFECTS)})") from None

@@ -21,6 +21,7 @@ from .config import MAGNETIC_SECTIONS, Design, config_hash, design_from_dict
 from .errors import MrvalveError
 from .evalspec import EvalSpec, eval_spec
 from .evaluate import field_dp_along, gap_annulus, lagged_field_dp, pressure_drop_for
+from .hydraulics import Annulus
 from .measured import CurrentStep, FieldCurve, FlowCurve, Measurement, PressureStep
 from .response import step_response
 from .solve import point_solver
@@ -53,10 +54,7 @@ class Context:
     spec: EvalSpec
     table: Table
     probe: str
-
-    @property
-    def annulus(self):
-        return gap_annulus(self.design, self.spec.hydraulics.extra_length, self.probe)
+    annulus: Annulus
 
 
 class Forward:
@@ -72,7 +70,10 @@ class Forward:
 
     def context(self, raw: dict) -> Context:
         design = design_from_dict(raw, self.base.source)
-        return Context(design, eval_spec(design), self.table(design), design.geometry.probes[0].name)
+        spec = eval_spec(design)
+        probe = design.geometry.probes[0].name
+        return Context(design, spec, self.table(design), probe,
+                       gap_annulus(design, spec.hydraulics.extra_length, probe))
 
     def table(self, design: Design) -> Table:
         key = field_hash(design.raw)

@@ -76,8 +76,19 @@ class DataError(MrvalveError):
     """A measured-data file or its sidecar that cannot be read; the message names file, line and column."""
 
 
+class _FromFile:
+    """What every measurement has: the file it was read from (`path`) and that file's name."""
+
+    path: str
+
+    @property
+    def label(self) -> str:
+        """The file's name."""
+        return Path(self.path).name
+
+
 @dataclass(frozen=True)
-class FlowCurve:
+class FlowCurve(_FromFile):
     """Pressure drop vs flow at given coil currents; coils without an I_ column are at 0 A."""
 
     path: str
@@ -87,14 +98,9 @@ class FlowCurve:
     lines: np.ndarray  # 1-based source line of each row
     kind: str = "dp_flow"
 
-    @property
-    def label(self) -> str:
-        """The file's name."""
-        return Path(self.path).name
-
 
 @dataclass(frozen=True)
-class CurrentStep:
+class CurrentStep(_FromFile):
     """Current (A) of `coil` after a supply step at t = 0 (s) from rest; `voltages` (V) lists every stepped coil."""
 
     path: str
@@ -106,14 +112,9 @@ class CurrentStep:
     kind: str = "current_step"
     noise: float | None = None  # A, σ of a reading when known (sidecar noise_A), else estimated from the data
 
-    @property
-    def label(self) -> str:
-        """The file's name."""
-        return Path(self.path).name
-
 
 @dataclass(frozen=True)
-class FieldCurve:
+class FieldCurve(_FromFile):
     """Static mean gap |H| (A/m) vs coil currents (A); coils without an I_ column are at 0 A."""
 
     path: str
@@ -122,14 +123,9 @@ class FieldCurve:
     lines: np.ndarray
     kind: str = "field"
 
-    @property
-    def label(self) -> str:
-        """The file's name."""
-        return Path(self.path).name
-
 
 @dataclass(frozen=True)
-class PressureStep:
+class PressureStep(_FromFile):
     """Total pressure drop (Pa) after a supply step at t = 0 (s), at constant flow (m³/s)."""
 
     path: str
@@ -140,11 +136,6 @@ class PressureStep:
     lines: np.ndarray
     kind: str = "dp_step"
     noise: float | None = None  # Pa, σ of a reading when known (sidecar noise_bar), else estimated from the data
-
-    @property
-    def label(self) -> str:
-        """The file's name."""
-        return Path(self.path).name
 
 
 Measurement = FlowCurve | CurrentStep | FieldCurve | PressureStep

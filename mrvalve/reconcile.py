@@ -32,8 +32,8 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from .config import Design, design_from_dict
-from .designpoint import set_key
-from .effects import EFFECTS, Effect, Parameter
+from .designpoint import get_key, set_key
+from .effects import EFFECTS, Parameter
 from .errors import ConfigError, MrvalveError
 from .evalspec import eval_spec
 from .forward import Forward
@@ -57,7 +57,7 @@ class FreeParameter:
     upper: float
 
     def parameter(self, raw: dict) -> Parameter:
-        value = _get(raw, self.key)
+        value = get_key(raw, self.key)
         initial = min(max(float(value), self.lower), self.upper) if value is not None else 0.5 * (
             self.lower + self.upper)
         return Parameter(self.key, "", self.lower, self.upper, initial, log=self.lower > 0)
@@ -102,15 +102,6 @@ def reconcile_settings(design: Design, max_effects: int | None = None,
         candidates=ids,
         max_effects=max_effects if max_effects is not None else sec.integer("max_effects", 3, positive=True),
     )
-
-
-def _get(raw: dict, key: str):
-    node = raw
-    for part in key.replace("]", "").replace("[", ".").split("."):
-        node = node[int(part)] if isinstance(node, list) else node.get(part) if isinstance(node, dict) else None
-        if node is None:
-            return None
-    return node
 
 
 # -- results ------------------------------------------------------------------------------
@@ -304,9 +295,10 @@ class _Fitter:
         return [k for k, m in enumerate(self.forward.measurements) if m.kind in kinds]
 
     def fixed(self) -> dict[int, np.ndarray]:
-        """Predictions of the unmodified config (for measurements a model's effects do not touch)."""
+        """Predictions of the unmodified config, for measurements a model's effects do not touch (which
+        happens only without free parameters: those touch every measurement)."""
         if self._fixed is None:
-            self._fixed = self.forward.predict(self.configured((), {}) if not self.free else self.design.raw)
+            self._fixed = self.forward.predict(self.configured((), {}))
         return self._fixed
 
     def fit(self, effects: tuple[str, ...], start: dict[str, float] | None = None,
@@ -325,7 +317,7 @@ class _Fitter:
         values = {**held_values, **{name: p.from_fit(u) for (name, p), u in zip(params, x, strict=True)}}
         values = {name: values[name] for name, _ in every}
         raw = self.configured(effects, values)
-        predictions = dict(self.fixed())
+        predictions = dict(self.fixed()) if len(touched) < len(self.data) else {}
         if touched:
             predictions.update(self.forward.predict(raw, touched))
         intervals = _intervals(params, x, jac, cost, touched, self.data)
@@ -406,7 +398,3 @@ def _intervals(params, x, jac, cost, touched, data) -> dict[str, tuple[float, fl
         a, b = max(x[j] - CI_Z * sd, lo), min(x[j] + CI_Z * sd, hi)
         out[name] = (p.from_fit(a), p.from_fit(b))
     return out
-
-
-def effect_of(effect_id: str) -> Effect:
-    return EFFECTS[effect_id]
