@@ -24,8 +24,15 @@ from pathlib import Path
 import numpy as np
 from joblib import Parallel, delayed
 
-from mrvalve.reconcile import reconcile, reconcile_settings
-from mrvalve.synthetic import HIDDEN_EFFECT_CASES, NULL_CASES, campaign, case_design, draw_strength, synthesise
+from mrvalve.reconcile.fit import reconcile, reconcile_settings
+from mrvalve.reconcile.synthetic import (
+    HIDDEN_EFFECT_CASES,
+    NULL_CASES,
+    campaign,
+    case_design,
+    draw_strength,
+    synthesise,
+)
 
 CACHE = Path("results/reconcile/bench_tables")
 OUT = Path("benchmarks/results/reconcile_rates.json")

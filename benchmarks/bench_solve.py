@@ -11,7 +11,8 @@ from __future__ import annotations
 import sys
 import time
 
-from mrvalve.config import load_design, with_currents
+from mrvalve.design import with_currents
+from mrvalve.io.config import load_design
 from mrvalve.magnetics.fd import FdSettings, prepare
 
 

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import yaml
 
-from mrvalve.sweep import SweepResult, run_sweep
+from mrvalve.studies.sweep import SweepResult, run_sweep
 
 DUAL = Path(__file__).parent.parent / "configs" / "dual_coil_051.yaml"
 GEOMETRY = {"geometry.gap": [0.45, 0.5, 0.55, 0.6, 0.65], "geometry.core_radius": [25, 26, 27, 28, 29]}

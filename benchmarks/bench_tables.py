@@ -10,9 +10,9 @@ from __future__ import annotations
 import sys
 import time
 
-from mrvalve.config import load_design
+from mrvalve.io.config import load_design
 from mrvalve.magnetics.fd import prepare
-from mrvalve.tables import build_table
+from mrvalve.tables.table import build_table
 
 
 def main(config: str = "configs/dual_coil_051.yaml") -> None:

@@ -12,8 +12,9 @@ from __future__ import annotations
 import sys
 import time
 
-from mrvalve.config import load_design
-from mrvalve.magnetics.transient import DEFAULT_STEPS, transient_model
+from mrvalve.evaluation.transient import eddy_current_model
+from mrvalve.io.config import load_design
+from mrvalve.magnetics.transient import DEFAULT_STEPS
 
 
 def _ms(t: float) -> str:
@@ -23,7 +24,7 @@ def _ms(t: float) -> str:
 def main(config: str = "configs/dual_coil_051.yaml", duration: str = "0.1", steps: str = str(DEFAULT_STEPS)) -> None:
     design = load_design(config)
     t0 = time.perf_counter()
-    model = transient_model(design)
+    model = eddy_current_model(design, conductivity={})
     t_setup = time.perf_counter() - t0
     drives = [(c.name, {c.name: c.supply_voltage}) for c in design.geometry.coils if c.supply_voltage]
     if len(drives) > 1:

@@ -11,8 +11,8 @@ from typing import Annotated
 
 import typer
 
-from .config import load_design
 from .errors import MrvalveError
+from .io.config import load_design
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__)
 
@@ -42,8 +42,8 @@ def solve(
     plot: Annotated[Path | None, typer.Option(help="write the |B| field map with flux lines (PNG)")] = None,
 ) -> None:
     """Solve the valve's nonlinear axisymmetric magnetostatics and report gap field, coils and saturation."""
-    from .plots import field_map
-    from .report import summary, summary_text
+    from .magnetics.report import summary, summary_text
+    from .plots.field import field_map
     from .solve import solve_design
 
     try:
@@ -75,7 +75,7 @@ def tables(
 ) -> None:
     """Tabulate gap field and coil flux linkage / inductance over the grid of coil currents."""
     from .solve import point_solver
-    from .tables import CHECK_RTOL, build_table, check_table, save_table, table_folder
+    from .tables.table import CHECK_RTOL, build_table, check_table, save_table, table_folder
 
     try:
         design = load_design(config)
@@ -128,8 +128,8 @@ def sweep(
     plot: Annotated[bool, typer.Option("--plot", help="draw the trade-off with the Pareto front")] = False,
 ) -> None:
     """Evaluate a grid or sample of designs in parallel; each finished point is saved at once."""
-    from .sweep import run_sweep
-    from .sweepplots import sweep_plot
+    from .plots.sweep import sweep_plot
+    from .studies.sweep import run_sweep
 
     folder = out if out is not None else Path("results") / "sweeps" / config.stem
     try:
@@ -153,8 +153,8 @@ def optimise(
     out: Annotated[Path | None, typer.Option(help="output folder (default results/optimise/<name>_<N>coil)")] = None,
 ) -> None:
     """Search the design variables for N coils under the config's requirements; write the best config."""
-    from .optimise import run_optimisation
-    from .optreport import summary_text
+    from .studies.optimise.report import summary_text
+    from .studies.optimise.search import run_optimisation
 
     folder = out if out is not None else Path("results") / "optimise" / f"{config.stem}_{coils}coil"
     try:
@@ -179,10 +179,11 @@ def transient(
     csv: Annotated[Path | None, typer.Option(help="the time series as CSV")] = None,
 ) -> None:
     """Voltage-driven coils with eddy currents in the solid steel (implicit BDF2 time stepping)."""
-    from .evalspec import eval_spec
-    from .evaluate import steel_conductivity
-    from .magnetics.transient import SwitchOff, simulate_step, write_csv
-    from .transientplots import plot_transient
+    from .evaluation.spec import eval_spec
+    from .evaluation.transient import simulate_step, steel_conductivity
+    from .io.transient_csv import write_csv
+    from .magnetics.transient import SwitchOff
+    from .plots.transient import plot_transient
 
     try:
         design = load_design(config)
@@ -246,7 +247,7 @@ def femm_lua(
     ] = None,
 ) -> None:
     """Write the complete FEMM 4.2 Lua script of the valve, to run by hand: femm.exe -lua-script=valve.lua."""
-    from .config import with_currents
+    from .design import with_currents
     from .magnetics.femm import render_lua
 
     try:
@@ -271,10 +272,10 @@ def evaluate(
                                                       "response.model")] = None,
 ) -> None:
     """Pressure drop, blocking, dynamic range and switching response, scored against the requirements."""
-    from .evalreport import evaluation_summary, evaluation_text
-    from .evalspec import eval_spec
-    from .evaluate import evaluate as run_evaluation
-    from .plots import evaluation_plots
+    from .evaluation.evaluate import evaluate as run_evaluation
+    from .evaluation.report import evaluation_summary, evaluation_text
+    from .evaluation.spec import eval_spec
+    from .plots.field import evaluation_plots
 
     try:
         design = load_design(config)
@@ -298,7 +299,7 @@ def evaluate(
 def _table_for(design, folder: Path | None):
     """The design's lookup table: the given folder, else results/<name> when current, else built now."""
     from .solve import point_solver
-    from .tables import build_table, load_table, table_folder
+    from .tables.table import build_table, load_table, table_folder
 
     if folder is not None:
         table = load_table(folder)
@@ -314,10 +315,6 @@ def _table_for(design, folder: Path | None):
         return build_table(design, point_solver(design), progress=advance)
 
 
-if __name__ == "__main__":  # pragma: no cover
-    app()
-
-
 @app.command()
 def reconcile(
     config: Annotated[Path, typer.Argument(help="valve config (YAML): the model to reconcile")],
@@ -331,11 +328,11 @@ def reconcile(
     plot: Annotated[bool, typer.Option(help="write before/after figures")] = True,
 ) -> None:
     """Find where model and measurements disagree, name the missing effect, add it and show the gap shrink."""
-    from .fileio import atomic_write_text
-    from .measured import read_measurements
-    from .reconcile import reconcile as run_reconcile
-    from .reconcile import reconcile_settings
-    from .reconcilereport import reconciled_config, report_text, summary, write_config
+    from .io.files import atomic_write_text
+    from .reconcile.fit import reconcile as run_reconcile
+    from .reconcile.fit import reconcile_settings
+    from .reconcile.measured import read_measurements
+    from .reconcile.report import reconciled_config, report_text, summary, write_config
 
     try:
         design = load_design(config)
@@ -354,7 +351,7 @@ def reconcile(
                atomic_write_text(folder / "report.md", report_text(info)),
                atomic_write_text(folder / "reconcile.json", json.dumps(info, indent=1))]
     if plot:
-        from .reconcileplots import reconcile_plots
+        from .plots.reconcile import reconcile_plots
 
         written += reconcile_plots(result, folder / "plots", folder / "tables")
     if as_json:

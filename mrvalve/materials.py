@@ -36,12 +36,9 @@ from typing import Any
 import numpy as np
 import yaml
 from numpy.typing import ArrayLike
-from scipy.constants import mu_0
 from scipy.interpolate import CubicHermiteSpline, PchipInterpolator
 
-MU0: float = float(mu_0)
-"""Vacuum permeability in H/m: scipy.constants.mu_0, the exact CODATA 2018 value
-(1.25663706212e-6), not the pre-2019 defined 4e-7*pi (they differ by 5e-10 relative)."""
+from .units import MU0
 
 KINDS: tuple[str, ...] = ("steel", "fluid", "nonmagnetic", "air")
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from .config import Design, with_currents
+from .design import Design, with_currents
 from .errors import MrvalveError
 from .magnetics.fd import prepare
 from .magnetics.solution import FieldSolution

@@ -49,12 +49,13 @@ import shapely
 from shapely.geometry import LineString, Polygon, box
 from shapely.ops import polylabel
 
-from .. import __version__
 from ..coil import copper_resistivity
-from ..config import Design, with_currents
+from ..design import Design, with_currents
 from ..errors import MrvalveError
 from ..geometry.model import Geometry, Probe
-from ..materials import MU0, Material
+from ..materials import Material
+from ..units import MU0
+from ..version import __version__
 from .fields import part_saturation
 from .grid import GridSettings
 from .solution import FieldSolution, PartSaturation, ProbeResult, SegmentResult, SolverInfo

@@ -67,23 +67,20 @@ R_off instead (the current may then reverse).
 
 from __future__ import annotations
 
-import csv
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.optimize import brentq
 
-from ..config import Design
 from ..errors import MrvalveError
-from ..evalspec import eval_spec
-from ..evaluate import gap_annulus, pressure_drop_for
-from ..response import LEVELS, StepResponse, first_crossing
+from ..geometry.model import Geometry
+from ..materials import Material
+from ..risetime import LEVELS, first_crossing
 from .discretise import assemble, eddy_mass, expand
 from .fd import FdModel, FdSettings, prepare
 from .fields import probe_result
@@ -97,6 +94,7 @@ TOLERANCE = 1e-8  # Newton: ‖∇Φ‖ / ‖b‖
 DIODE_PASSES = 4  # re-solves of one step while diodes change state
 SWITCH_OFF_MODES = ("diode", "resistor")
 IDLE_MODES = ("diode", "open")
+GapPressure = Callable[[ProbeResult, float], float]  # (gap probe result, flow m³/s) → field-induced ΔP, Pa
 
 
 # -- inputs ------------------------------------------------------------------------------------------
@@ -211,21 +209,25 @@ class TransientResult:
         """One coil's current over `t` (A)."""
         return self.currents[:, _coil_index(self.coil_names, coil)]
 
-    def step_response(self) -> StepResponse:
-        """The coil currents as a `response.StepResponse` (for the evaluator's tooling)."""
-        return StepResponse(self.t, self.currents, self.coil_names, self.driven, self.steady_currents)
-
 
 # -- the model ---------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class TransientModel:
-    """A design discretised for transients: the static model plus the eddy-current matrix."""
+    """A valve discretised for transients: the static model plus the eddy-current matrix.
 
-    design: Design
+    `gap_pressure` (gap probe result, flow in m³/s → field-induced ΔP in Pa) is
+    the caller's pressure model, sampled at every step at `flow` (default
+    `response_flow`); without one the pressure signals are nan. The solver
+    itself knows nothing of hydraulics.
+    """
+
+    name: str
     fd: FdModel
     conductivity: np.ndarray  # (nc,) S/m per cell
     mass: sp.csc_matrix  # free-node ∫σ(ψ̇/r)(δψ/r)dV matrix, S
     loads: np.ndarray  # (n_free, N) coil load vectors per ampere
+    gap_pressure: GapPressure | None = None
+    response_flow: float = math.nan  # m³/s
 
     def step(
         self,
@@ -246,8 +248,8 @@ class TransientModel:
 
         The run lasts `duration` (s), then `switch_off` (optional) runs the off
         phase. Coils in neither mapping are `idle`: "diode" (flyback diode
-        across them) or "open". `flow` (m³/s) defaults to the evaluator's
-        response flow. Each phase takes `steps` steps growing geometrically
+        across them) or "open". `flow` (m³/s) defaults to the model's
+        `response_flow`. Each phase takes `steps` steps growing geometrically
         from `first_step` (s; default DEFAULT_FIRST_STEP, or a tenth of the
         mean step when that is smaller), capped at `max_step` (s) if given.
         `newton` defaults to the design's settings with the tolerance
@@ -270,22 +272,27 @@ class TransientModel:
 
 
 def transient_model(
-    design: Design,
+    geometry: Geometry,
+    materials: Mapping[str, Material],
+    settings: FdSettings,
     conductivity: Mapping[str, float] | None = None,
-    settings: FdSettings | None = None,
+    *,
+    name: str | None = None,
+    gap_pressure: GapPressure | None = None,
+    response_flow: float = math.nan,
 ) -> TransientModel:
-    """Discretise `design` with `prepare` and add the eddy-current matrix.
+    """Discretise a valve with `prepare` and add the eddy-current matrix.
 
     `conductivity` overrides σ (S/m) by region name (``"background"`` for
     cells outside every region), e.g. 0 for a laminated part; coil windings
-    are always 0. `settings` default to the design's.
+    are always 0. `gap_pressure` and `response_flow` (m³/s): see `TransientModel`.
     """
-    fd = prepare(design.geometry, design.materials, settings or design.settings)
+    fd = prepare(geometry, materials, settings)
     sigma = cell_conductivity(fd, conductivity or {})
     blocks = sigma[:, None, None] * eddy_mass(fd.grid)
     mass = assemble(fd.system, blocks).tocsc()
     loads = np.column_stack(fd.coil_loads) if fd.coil_loads else np.zeros((len(fd.system.free), 0))
-    return TransientModel(design, fd, sigma, mass, loads)
+    return TransientModel(name or geometry.name, fd, sigma, mass, loads, gap_pressure, float(response_flow))
 
 
 def cell_conductivity(fd: FdModel, overrides: Mapping[str, float]) -> np.ndarray:
@@ -311,31 +318,6 @@ def cell_conductivity(fd: FdModel, overrides: Mapping[str, float]) -> np.ndarray
             raise MrvalveError(f"conductivity.{name}: must be a finite σ >= 0 S/m, not {value!r}")
         sigma[region == (names.index(name) if name != "background" else -1)] = value
     return sigma
-
-
-def simulate_step(
-    design: Design,
-    voltages: Mapping[str, float],
-    duration: float,
-    *,
-    currents: Mapping[str, float] | None = None,
-    flow: float | None = None,
-    steps: int = DEFAULT_STEPS,
-    first_step: float | None = None,
-    max_step: float | None = None,
-    switch_off: SwitchOff | None = None,
-    idle: str = "diode",
-    conductivity: Mapping[str, float] | None = None,
-    keep_fields: bool = False,
-) -> TransientResult:
-    """Discretise `design` (`transient_model`, with σ `conductivity` overrides by region) and step it.
-
-    See `TransientModel.step` for the arguments; build the model once with
-    `transient_model` to run several steps on it.
-    """
-    model = transient_model(design, conductivity)
-    return model.step(voltages, duration, currents=currents, flow=flow, steps=steps, first_step=first_step,
-                      max_step=max_step, switch_off=switch_off, idle=idle, keep_fields=keep_fields)
 
 
 def _newton_settings(model: TransientModel, newton: NewtonSettings | None) -> NewtonSettings:
@@ -380,7 +362,7 @@ def step_times(duration: float, steps: int, first_step: float, max_step: float |
 # -- drives ------------------------------------------------------------------------------------------
 def _on_drives(model: TransientModel, voltages: Mapping[str, float], currents: Mapping[str, float],
                idle: str) -> tuple[_Drive, ...]:
-    coils = model.design.geometry.coils
+    coils = model.fd.geometry.coils
     names = tuple(c.name for c in coils)
     for what, given in (("voltages", voltages), ("currents", currents)):
         unknown = [k for k in given if k not in names]
@@ -662,11 +644,10 @@ def _run_phase(model: TransientModel, drives: tuple[_Drive, ...], t: np.ndarray,
 # -- results -----------------------------------------------------------------------------------------
 def _result(model: TransientModel, on: tuple[_Drive, ...], runs: list[_Phase], flow: float | None,
             keep_fields: bool, started: float, factorisations: int) -> TransientResult:
-    design = model.design
-    names = tuple(c.name for c in design.geometry.coils)
+    names = tuple(c.name for c in model.fd.geometry.coils)
     t, currents, lam, eddy, stored, emf = (_joined(runs, a) for a in ("t", "currents", "lam", "eddy", "stored", "emf"))
     psi = [p for k, r in enumerate(runs) for p in (r.psi if k == 0 else r.psi[1:])]
-    drop, flow = _pressure_model(design, flow)
+    drop, flow = _pressure_model(model, flow)
     probes = [_probe(model, p) for p in psi]
     signals = _gap_signals(probes, drop)
     steady = np.array([d.steady for d in on])
@@ -683,7 +664,7 @@ def _result(model: TransientModel, on: tuple[_Drive, ...], runs: list[_Phase], f
         off_times = _times(t[n - 1:] - t_off, currents[n - 1:], off_signals, on, names, np.zeros(len(names)),
                            {k: v[0] for k, v in off_signals.items()}, zero)
     return TransientResult(
-        valve=design.name,
+        valve=model.name,
         coil_names=names,
         driven=tuple(n for n, d in zip(names, on, strict=True) if d.kind == "voltage"),
         t=t,
@@ -742,21 +723,13 @@ def _active_mean(probe: ProbeResult) -> float:
     return float(np.mean([s.mean_h for s in probe.segments])) if probe.segments else probe.mean_h
 
 
-def _pressure_model(design: Design, flow: float | None) -> tuple[Callable[[ProbeResult], float], float]:
-    """(probe → field-induced ΔP in Pa, flow in m³/s) from the design's evaluator sections.
-
-    Without a gap fluid the pressure is nan.
-    """
-    if not any(design.materials[r.material].kind == "fluid" for r in design.geometry.regions):
-        return (lambda probe: math.nan), (math.nan if flow is None else float(flow))
-    spec = eval_spec(design)
-    annulus = gap_annulus(design, spec.hydraulics.extra_length)
-    q = spec.hydraulics.response_flow if flow is None else float(flow)
-
-    def drop(probe: ProbeResult) -> float:
-        return float(pressure_drop_for(spec, annulus, q, probe.z, probe.h).field[0])
-
-    return drop, q
+def _pressure_model(model: TransientModel, flow: float | None) -> tuple[Callable[[ProbeResult], float], float]:
+    """(probe → field-induced ΔP in Pa, flow in m³/s): the model's gap pressure at `flow`, nan without one."""
+    q = model.response_flow if flow is None else float(flow)
+    if model.gap_pressure is None:
+        return (lambda probe: math.nan), q
+    gap_pressure = model.gap_pressure
+    return (lambda probe: gap_pressure(probe, q)), q
 
 
 def _times(t: np.ndarray, currents: np.ndarray, signals: Mapping[str, np.ndarray], drives: Sequence[_Drive],
@@ -802,25 +775,6 @@ def _energy(runs: list[_Phase]) -> EnergyBalance:
             elif d.kind == "current":
                 source += joule + float(i[1:, k] @ np.diff(run.lam[:, k]))
     return EnergyBalance(source, coil, external, eddy, float(runs[-1].stored[-1]), float(runs[0].stored[0]))
-
-
-# -- output ------------------------------------------------------------------------------------------
-def write_csv(result: TransientResult, path: str | Path) -> Path:
-    """One row per sample: t, each coil's current, flux linkage and emf, gap |H|, field ΔP, powers (SI)."""
-    path = Path(path)
-    names = result.coil_names
-    header = (["t_s"] + [f"i_{n}_A" for n in names] + [f"lambda_{n}_Wb" for n in names]
-              + [f"emf_{n}_V" for n in names]
-              + ["gap_H_active_Apm", "gap_H_mean_Apm", "field_dp_Pa", "eddy_power_W", "stored_energy_J"])
-    columns = [result.t[:, None], result.currents, result.flux_linkage, result.emf,
-               np.column_stack([result.gap_h_active, result.gap_h_mean, result.field_dp, result.eddy_power,
-                                result.stored_energy])]
-    table = np.hstack(columns)
-    with path.open("w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(header)
-        writer.writerows([[f"{x:.10g}" for x in row] for row in table])
-    return path
 
 
 def _coil_index(names: tuple[str, ...], coil: str) -> int:

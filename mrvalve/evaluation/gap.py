@@ -1,0 +1,119 @@
+"""The field-induced pressure drop from a gap |H| profile: the one path every stage uses.
+
+The static states, the lumped step response and the eddy-current solver all turn a
+profile (z in m, |H| in A/m) into ΔP (Pa) with `pressure_drop_for`, and a quasi-static
+ΔP into what a gauge sees with `lagged_field_dp`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..design import Design
+from ..geometry.model import fluid_band
+from ..hydraulics.annulus import Annulus, PressureDrop, pressure_drop
+from ..hydraulics.dynamics import pressure_build_up
+from ..magnetics.solution import ProbeResult
+from ..magnetics.transient import GapPressure
+from ..tables.table import Table
+from .response import StepResponse
+from .spec import EvalSpec
+
+
+def gap_annulus(design: Design, extra_length: float = 0.0, probe: str = "gap") -> Annulus:
+    """The annular gap around a probe: width and mean radius from the geometry, length of the probe (m)."""
+    geometry = design.geometry
+    p = next((x for x in geometry.probes if x.name == probe), geometry.probes[0])
+    r_in, r_out = fluid_band(p, geometry, lambda m: design.materials[m].kind == "fluid")
+    return Annulus(gap=r_out - r_in, mean_radius=0.5 * (r_in + r_out), length=p.length + extra_length)
+
+
+def model_options(spec: EvalSpec) -> dict:
+    """The configured pressure-model constants, as keyword arguments of `hydraulics.pressure_drop`."""
+    hyd, fluid = spec.hydraulics, spec.fluid
+    return {"c": hyd.c, "scale_C": hyd.c_scale, "minor_k": hyd.minor_loss_k, "density": fluid.density}
+
+
+def pressure_drop_for(spec: EvalSpec, annulus: Annulus, flows, z, h) -> PressureDrop:
+    """ΔP (Pa) of `flows` (m³/s) with the |H| profile (z m, h A/m), every configured correction included."""
+    fluid, hyd = spec.fluid, spec.hydraulics
+    return pressure_drop(hyd.model, np.atleast_1d(flows), annulus, z, h, fluid.yield_stress, fluid.viscosity_law,
+                         field_loss_flow=hyd.field_loss_flow, offset=hyd.offset, **model_options(spec))
+
+
+def valve_slope(spec: EvalSpec, annulus: Annulus, flow: float, z, h) -> float:
+    """∂ΔP/∂Q (Pa·s/m³) of the whole valve at `flow` (m³/s) with the |H| profile (z, h)."""
+    dq = 1e-3 * flow if flow > 0 else 1e-9
+    drops = pressure_drop_for(spec, annulus, [flow, flow + dq], z, h).total
+    return float((drops[1] - drops[0]) / dq)
+
+
+def lagged_field_dp(spec: EvalSpec, annulus: Annulus, table: Table, probe: str, flow: float, t: np.ndarray,
+                    field_dp: np.ndarray, final_currents) -> np.ndarray:
+    """The field-induced ΔP (Pa) a gauge sees: `field_dp` (quasi-static, Pa on `t`, s) through the fluid's and
+    the hydraulics' lags (pressuredynamics).
+
+    The valve's slope ∂ΔP/∂Q is taken at no field and at the final currents
+    (A, from the table) and interpolated in between by the progress of the
+    quasi-static field ΔP.
+    """
+    fluid, hyd = spec.fluid, spec.hydraulics
+    if fluid.chain_time <= 0.0 and hyd.compliance <= 0.0:
+        return field_dp
+    slope = 0.0
+    if hyd.compliance > 0.0:
+        z, h = table.profile(probe, _clip(table, final_currents))
+        s_off = valve_slope(spec, annulus, flow, z, np.zeros_like(h))
+        s_on = valve_slope(spec, annulus, flow, z, h)
+        span = field_dp[-1] - field_dp[0]
+        progress = (field_dp - field_dp[0]) / span if span != 0 else np.ones_like(field_dp)
+        slope = s_off + (s_on - s_off) * np.clip(progress, 0.0, 1.0)
+    return pressure_build_up(t, field_dp, slope, fluid.chain_time, hyd.compliance)
+
+
+def _clip(table: Table, currents) -> list[float]:
+    return [float(np.clip(i, a[0], a[-1])) for i, a in zip(currents, table.axes, strict=True)]
+
+
+def field_dp_along(table: Table, resp: StepResponse, spec: EvalSpec, annulus: Annulus, probe: str, flow: float,
+                   samples: int = 240) -> np.ndarray:
+    """Quasi-static field-induced ΔP (Pa) at `flow` (m³/s) along the response.
+
+    The pressure model runs on `samples` instants (every solver step early on,
+    evenly spread later) and is interpolated linearly onto all of `resp.t`:
+    the signal is smooth, and this keeps an evaluation well under a second.
+    """
+    t = resp.t
+    pick = np.unique(np.concatenate([
+        np.searchsorted(t, np.geomspace(max(t[1], 1e-9), t[-1], samples // 2)),
+        np.linspace(0, len(t) - 1, samples // 2).astype(int),
+    ]).clip(0, len(t) - 1))
+    values = np.empty(len(pick))
+    for k, idx in enumerate(pick):
+        z, h = table.profile(probe, _clip(table, resp.currents[idx]))
+        values[k] = pressure_drop_for(spec, annulus, flow, z, h).field[0]
+    return np.interp(t, t[pick], values)
+
+
+def has_gap_fluid(design: Design) -> bool:
+    """Whether any region of the design is MR fluid (else there is no pressure drop to compute)."""
+    return any(design.materials[r.material].kind == "fluid" for r in design.geometry.regions)
+
+
+def gap_pressure(design: Design, spec: EvalSpec) -> GapPressure | None:
+    """The transient solver's pressure model: (gap probe result, flow m³/s) → field-induced ΔP (Pa).
+
+    None without a gap fluid.
+    """
+    if not has_gap_fluid(design):
+        return None
+    annulus = gap_annulus(design, spec.hydraulics.extra_length)
+
+    def drop(probe: ProbeResult, flow: float) -> float:
+        if not math.isfinite(flow):
+            return math.nan
+        return float(pressure_drop_for(spec, annulus, flow, probe.z, probe.h).field[0])
+
+    return drop

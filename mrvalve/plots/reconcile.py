@@ -1,0 +1,122 @@
+"""Before/after figures of a reconciliation: data, baseline and updated model, and the residuals."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from ..io.config import design_from_dict
+from ..reconcile.fit import Reconciliation
+from ..reconcile.forward import Forward
+from ..reconcile.measured import CurrentStep, FieldCurve, FlowCurve, Measurement, PressureStep
+from ..reconcile.report import UNITS
+from ..reconcile.residuals import abscissa, observed
+from .field import finish_figure, pyplot
+
+DENSE = 300  # model samples per curve
+
+
+def reconcile_plots(rec: Reconciliation, folder: str | Path, cache_dir=None) -> list[Path]:
+    """One PNG per measurement (top: data, baseline and updated model as curves; bottom: residual/σ), gaps.png."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    plt = pyplot()
+    dense = [_dense(m) for m in rec.measurements]
+    curves = {}
+    for name, fit in (("baseline", rec.baseline), ("reconciled", rec.final)):
+        design = design_from_dict(fit.raw)
+        curves[name] = Forward(design, dense, cache_dir).predict(fit.raw)
+    written = [_measurement_plot(plt, rec, k, dense[k], {n: c[k] for n, c in curves.items()},
+                                 folder / f"fit_{Path(m.label).stem}.png")
+               for k, m in enumerate(rec.measurements)]
+    written.append(_gaps_plot(plt, rec, folder / "gaps.png"))
+    return written
+
+
+def _dense(m: Measurement) -> Measurement:
+    """The same measurement on a fine grid (values zero): where the model curves are drawn."""
+    if isinstance(m, CurrentStep | PressureStep):
+        first = m.t[m.t > 0][0] if np.any(m.t > 0) else m.t[-1] * 1e-3
+        t = np.unique(np.concatenate([[0.0], np.geomspace(min(first, m.t[-1] * 1e-3), m.t[-1], DENSE)]))
+        zeros = np.zeros(len(t))
+        return replace(m, t=t, lines=zeros, **({"current": zeros} if isinstance(m, CurrentStep) else {"dp": zeros}))
+    rows = []
+    for group, _ in _series(m):
+        x = abscissa(m)[group]
+        grid = np.linspace(min(0.0, x.min()), x.max(), DENSE // 3)
+        base = (m.currents[group[0]] if isinstance(m, FlowCurve) else m.currents[group[np.argmax(x)]])
+        for value in grid:
+            rows.append((value, base))
+    x = np.array([r[0] for r in rows])
+    if isinstance(m, FlowCurve):
+        currents = np.array([r[1] for r in rows])
+        return replace(m, flow=x, dp=np.zeros(len(x)), currents=currents, lines=np.zeros(len(x)))
+    varying = int(np.argmax(np.ptp(m.currents, axis=0)))
+    currents = np.array([r[1] for r in rows], dtype=float)
+    scale = np.where(currents[:, varying] != 0, x / np.where(currents[:, varying] != 0, currents[:, varying], 1), 0)
+    currents = currents * scale[:, None]
+    return replace(m, currents=currents, h=np.zeros(len(x)), lines=np.zeros(len(x)))
+
+
+def _x(m) -> tuple[np.ndarray, str]:
+    if isinstance(m, FlowCurve):
+        return m.flow * 1e3, "flow (L/s)"
+    if isinstance(m, FieldCurve):
+        return abscissa(m), "coil current (A)"
+    return m.t * 1e3, "t (ms)"
+
+
+def _measurement_plot(plt, rec: Reconciliation, k: int, dense: Measurement, curves: dict, path: Path) -> Path:
+    m = rec.measurements[k]
+    unit, scale = UNITS[m.kind]
+    x, xlabel = _x(m)
+    xd, _ = _x(dense)
+    y = observed(m) * scale
+    before, after = rec.baseline.datasets[k].prediction * scale, rec.final.datasets[k].prediction * scale
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 7), sharex=True, gridspec_kw={"height_ratios": [2.2, 1]})
+    for (rows, tag), (rows_d, _) in zip(_series(m), _series(dense), strict=True):
+        suffix = f" ({tag})" if tag else ""
+        order = rows_d[np.argsort(xd[rows_d], kind="stable")]
+        line = top.plot(x[rows], y[rows], "o", ms=3, label=f"measured{suffix}")[0]
+        top.plot(xd[order], curves["baseline"][order] * scale, "--", lw=1.1, color=line.get_color(),
+                 label=f"baseline{suffix}")
+        top.plot(xd[order], curves["reconciled"][order] * scale, "-", lw=1.5, color=line.get_color(),
+                 label=f"reconciled{suffix}")
+    noise = rec.noise[k] * scale
+    for model, fit, name in ((before, rec.baseline, "baseline"), (after, rec.final, "reconciled")):
+        bottom.plot(x, (model - y) / noise, ".", ms=3, label=f"{name}: RMS {fit.datasets[k].gap.normalised:.2f} σ")
+    bottom.axhline(0.0, color="k", lw=0.6)
+    if isinstance(m, CurrentStep | PressureStep):
+        top.set_xscale("log")
+        top.set_xlim(xd[xd > 0][0], xd[-1])
+    top.set_ylabel({"dp_flow": "ΔP", "dp_step": "ΔP", "current_step": "current", "field": "gap |H|"}[m.kind]
+                   + f" ({unit})")
+    top.set_title(f"{m.label}: {rec.verdict[:90]}", fontsize=9)
+    bottom.set_ylabel("(model − data)/σ")
+    bottom.set_xlabel(xlabel)
+    return finish_figure(plt, fig, [top, bottom], path)
+
+
+def _series(m):
+    if isinstance(m, FlowCurve):
+        settings, index = np.unique(m.currents, axis=0, return_inverse=True)
+        return [(np.nonzero(index.ravel() == j)[0], ", ".join(f"{i:.2g} A" for i in s)) for j, s in enumerate(settings)]
+    return [(np.arange(len(observed(m))), "")]
+
+
+def _gaps_plot(plt, rec: Reconciliation, path: Path) -> Path:
+    labels = [m.label for m in rec.measurements]
+    before = [d.gap.normalised for d in rec.baseline.datasets]
+    after = [d.gap.normalised for d in rec.final.datasets]
+    x = np.arange(len(labels))
+    fig, ax = plt.subplots(figsize=(max(6, 1.3 * len(labels) + 2), 4.5))
+    ax.bar(x - 0.2, before, 0.4, label=f"baseline (all: {rec.baseline.gap:.2f} σ)")
+    ax.bar(x + 0.2, after, 0.4, label=f"with {', '.join(rec.final.effects) or 'no effect'} "
+                                      f"(all: {rec.final.gap:.2f} σ)")
+    ax.axhline(1.0, color="k", lw=0.8, ls=":", label="noise level")
+    ax.set_xticks(x, labels, rotation=20, ha="right")
+    ax.set_yscale("log")
+    ax.set_ylabel("RMS residual / noise σ")
+    return finish_figure(plt, fig, [ax], path)

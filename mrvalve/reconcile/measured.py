@@ -1,0 +1,775 @@
+"""Measured test-rig data: CSV files with units in the column names, read into SI dataclasses.
+
+A file holds one measurement; its header row names what was measured and
+decides the kind (`KINDS`):
+
+``dp_flow``       flow_* and dp_* (no time), optional I_<coil>: ΔP vs flow at given currents.
+``current_step``  t_* and current_*: a coil's current after a supply-voltage step at t = 0.
+``field``         H_* and at least one I_<coil>: static mean gap |H| vs coil currents.
+``dp_step``       t_* and dp_*: total ΔP after a supply step at t = 0, at constant flow.
+
+Columns (quantity prefix and unit match case-insensitively, coil names
+case-sensitively): ``t_s t_ms``, ``flow_lps flow_lpm flow_m3ps``,
+``dp_bar dp_kPa dp_MPa dp_Pa``, ``current_A current_mA``, ``H_Apm H_kApm``,
+``I_<coil>[_A|_mA]``, ``V_<coil>[_V]``, ``coil`` (text) and ``voltage_V``.
+Lines starting with ``#`` and blank lines are skipped; cells are stripped.
+Separators: ',' or, when the header holds no comma, ';' or tab (those files
+may also write decimal commas, ``1,5``).
+
+Step files may have a YAML sidecar with the same stem (``step.csv`` →
+``step.yaml``) with the keys ``coil``, ``voltage_V``, ``voltages_V``
+(coil → V), ``flow_lps``, ``noise_A`` / ``noise_bar`` (the σ of one reading,
+when known: otherwise reconciliation estimates it from the data) and ``notes``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ..errors import MrvalveError
+from ..io.files import atomic_write_text
+
+KINDS = ("dp_flow", "current_step", "field", "dp_step")
+MIN_ROWS = 3
+
+# quantity -> (what it is, {unit as displayed: (multiplier, divisor) to SI})
+_UNITS: dict[str, tuple[str, dict[str, tuple[int, int]]]] = {
+    "t": ("time", {"s": (1, 1), "ms": (1, 1000)}),
+    "flow": ("flow", {"lps": (1, 1000), "lpm": (1, 60000), "m3ps": (1, 1)}),
+    "dp": ("pressure drop", {"bar": (100000, 1), "kPa": (1000, 1), "MPa": (1000000, 1), "Pa": (1, 1)}),
+    "current": ("measured current", {"A": (1, 1), "mA": (1, 1000)}),
+    "H": ("gap field", {"Apm": (1, 1), "kApm": (1000, 1)}),
+    "voltage": ("supply voltage", {"V": (1, 1)}),
+}
+_COIL_UNITS: dict[str, tuple[str, dict[str, tuple[int, int]]]] = {
+    "I": ("coil current", {"": (1, 1), "A": (1, 1), "mA": (1, 1000)}),
+    "V": ("supply voltage", {"": (1, 1), "V": (1, 1)}),
+}
+_ALLOWED = {
+    "dp_flow": {"flow", "dp", "I"},
+    "current_step": {"t", "current", "coil", "voltage", "V"},
+    "field": {"H", "I"},
+    "dp_step": {"t", "dp", "flow", "coil", "voltage", "V"},
+}
+_TAKES = {
+    "dp_flow": "flow_* and dp_* without time, optionally I_<coil>",
+    "current_step": "t_* and current_*, optionally coil, voltage_V and V_<coil>",
+    "field": "H_* and at least one I_<coil>",
+    "dp_step": "t_* and dp_*, optionally flow_*, coil, voltage_V and V_<coil>",
+}
+_SIDECAR_KEYS = ("coil", "voltage_V", "voltages_V", "flow_lps", "noise_A", "noise_bar", "notes")
+
+Key = tuple[str, str | None]  # (quantity, coil)
+Cols = dict[Key, "_Column"]
+Vals = dict[Key, np.ndarray]  # SI values, one per data row
+
+
+class DataError(MrvalveError):
+    """A measured-data file or its sidecar that cannot be read; the message names file, line and column."""
+
+
+class _FromFile:
+    """What every measurement has: the file it was read from (`path`) and that file's name."""
+
+    path: str
+
+    @property
+    def label(self) -> str:
+        """The file's name."""
+        return Path(self.path).name
+
+
+@dataclass(frozen=True)
+class FlowCurve(_FromFile):
+    """Pressure drop vs flow at given coil currents; coils without an I_ column are at 0 A."""
+
+    path: str
+    flow: np.ndarray  # m³/s, ≥ 0
+    dp: np.ndarray  # Pa
+    currents: np.ndarray  # (n, n_coils) A, columns in the order of the reader's coil_names
+    lines: np.ndarray  # 1-based source line of each row
+    kind: str = "dp_flow"
+
+
+@dataclass(frozen=True)
+class CurrentStep(_FromFile):
+    """Current (A) of `coil` after a supply step at t = 0 (s) from rest; `voltages` (V) lists every stepped coil."""
+
+    path: str
+    t: np.ndarray  # s, strictly increasing, ≥ 0
+    current: np.ndarray  # A, of `coil`
+    coil: str
+    voltages: dict[str, float]  # V, includes `coil`; coils not listed are idle
+    lines: np.ndarray
+    kind: str = "current_step"
+    noise: float | None = None  # A, σ of a reading when known (sidecar noise_A), else estimated from the data
+
+
+@dataclass(frozen=True)
+class FieldCurve(_FromFile):
+    """Static mean gap |H| (A/m) vs coil currents (A); coils without an I_ column are at 0 A."""
+
+    path: str
+    currents: np.ndarray  # (n, n_coils) A
+    h: np.ndarray  # A/m, ≥ 0
+    lines: np.ndarray
+    kind: str = "field"
+
+
+@dataclass(frozen=True)
+class PressureStep(_FromFile):
+    """Total pressure drop (Pa) after a supply step at t = 0 (s), at constant flow (m³/s)."""
+
+    path: str
+    t: np.ndarray  # s, strictly increasing, ≥ 0
+    dp: np.ndarray  # Pa
+    flow: float  # m³/s
+    voltages: dict[str, float]  # V, the stepped coils
+    lines: np.ndarray
+    kind: str = "dp_step"
+    noise: float | None = None  # Pa, σ of a reading when known (sidecar noise_bar), else estimated from the data
+
+
+Measurement = FlowCurve | CurrentStep | FieldCurve | PressureStep
+
+
+@dataclass(frozen=True)
+class _Column:
+    index: int  # 0-based
+    name: str
+    quantity: str
+    coil: str | None = None
+    mul: int = 1
+    div: int = 1
+
+    @property
+    def key(self) -> Key:
+        return (self.quantity, self.coil)
+
+    @property
+    def label(self) -> str:
+        return f"column {self.index + 1} ({self.name})"
+
+
+@dataclass(frozen=True)
+class _Table:
+    path: str
+    header_line: int
+    header: tuple[str, ...]
+    lines: tuple[int, ...]  # 1-based line of each data row
+    rows: tuple[tuple[str, ...], ...]
+    decimal_comma: bool
+
+
+@dataclass(frozen=True)
+class _Sidecar:
+    path: str
+    coil: str | None = None
+    voltage: float | None = None  # V, of the measured coil
+    voltages: dict[str, float] = field(default_factory=dict)  # V
+    flow: float | None = None  # m³/s
+    noise: dict[str, float] = field(default_factory=dict)  # "A" / "bar" → σ in SI (A, Pa)
+
+    def where(self, key: str) -> str:
+        return f"{self.path} (key {key})"
+
+
+@dataclass(frozen=True)
+class _Given:
+    value: float | str
+    where: str
+
+
+# --- reading the table -------------------------------------------------------------------------
+
+
+def _read_text(path: Path, shown: str) -> str:
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise DataError(f"{shown}: file not found; check the path") from None
+    except OSError as exc:
+        raise DataError(f"{shown}: cannot be read ({exc.strerror}); check the path and its permissions") from None
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise DataError(f"{shown}:{line}: the file is not UTF-8 text; save it as UTF-8 CSV") from None
+
+
+def _delimiter(header: str) -> str:
+    return next((d for d in (",", ";", "\t") if d in header), ",")
+
+
+def _cells(shown: str, line: int, text: str, delim: str) -> tuple[str, ...]:
+    try:
+        return tuple(c.strip() for c in next(csv.reader([text], delimiter=delim, skipinitialspace=True)))
+    except csv.Error as exc:
+        raise DataError(f"{shown}:{line}: the line is not valid CSV ({exc}); check its quotes") from None
+
+
+def _read_table(path: str | Path) -> _Table:
+    shown = str(path)
+    text = _read_text(Path(path), shown).replace("\r\n", "\n").replace("\r", "\n")
+    kept = [(n, s) for n, s in enumerate(text.split("\n"), 1) if s.strip() and not s.lstrip().startswith("#")]
+    if not kept:
+        raise DataError(f"{shown}: the file has no header row; start it with the column names, e.g. t_s,current_A")
+    (header_line, header_text), body = kept[0], kept[1:]
+    delim = _delimiter(header_text)
+    header = _cells(shown, header_line, header_text, delim)
+    rows = tuple(_cells(shown, n, s, delim) for n, s in body)
+    for (n, _), row in zip(body, rows, strict=True):
+        if len(row) != len(header):
+            raise DataError(
+                f"{shown}:{n}: the row has {len(row)} cells but the header on line {header_line} names "
+                f"{len(header)} columns; give every row one cell per column"
+            )
+    return _Table(shown, header_line, header, tuple(n for n, _ in body), rows, delim != ",")
+
+
+# --- the header --------------------------------------------------------------------------------
+
+
+def _coil_list(coils: Sequence[str]) -> str:
+    return ", ".join(coils) if coils else "none (no coils are defined)"
+
+
+def _accepted(coils: Sequence[str]) -> str:
+    plain = [f"{q}_{u}" for q, (_, units) in _UNITS.items() for u in units]
+    return f"{', '.join(plain)}, coil, I_<coil>[_A|_mA] or V_<coil>[_V], with <coil> one of {_coil_list(coils)}"
+
+
+def _unit(units: dict[str, tuple[int, int]], written: str) -> str | None:
+    return next((u for u in units if u.lower() == written.lower()), None)
+
+
+def _names(q: str, coil: str | None = None) -> str:
+    units = (_COIL_UNITS if coil else _UNITS)[q][1]
+    stem = f"{q}_{coil}" if coil else q
+    names = [f"{stem}_{u}" if u else stem for u in units]
+    return f"{', '.join(names[:-1])} or {names[-1]}" if len(names) > 1 else names[0]
+
+
+def _coil_column(at: str, i: int, name: str, q: str, rest: str, coils: Sequence[str]) -> _Column:
+    what, units = _COIL_UNITS[q]
+    if rest in coils:
+        return _Column(i, name, q, rest, *units[""])
+    stem, _, written = rest.rpartition("_")
+    unit = _unit(units, written) if written else None
+    if stem in coils and written:
+        if unit is None:
+            raise DataError(f"{at}unknown unit {written!r} for {what} (use {_names(q, stem)})")
+        return _Column(i, name, q, stem, *units[unit])
+    coil = stem if stem and unit is not None else rest
+    raise DataError(f"{at}unknown coil {coil!r}; use one of {_coil_list(coils)} (coil names are case-sensitive)")
+
+
+def _column(tab: _Table, i: int, name: str, coils: Sequence[str]) -> _Column:
+    at = f"{tab.path}:{tab.header_line}: column {i + 1} ({name}): "
+    if not name:
+        raise DataError(f"{tab.path}:{tab.header_line}: column {i + 1} has no name; name it or remove the separator")
+    if name.lower() == "coil":
+        return _Column(i, name, "coil")
+    prefix, _, rest = name.partition("_")
+    if prefix.upper() in _COIL_UNITS and rest:
+        return _coil_column(at, i, name, prefix.upper(), rest, coils)
+    q = next((k for k in _UNITS if k.lower() == prefix.lower()), None)
+    if q is None:
+        raise DataError(f"{at}unknown column; use {_accepted(coils)}")
+    what, units = _UNITS[q]
+    if not rest:
+        raise DataError(f"{at}the {what} has no unit; use {_names(q)}")
+    unit = _unit(units, rest)
+    if unit is None:
+        raise DataError(f"{at}unknown unit {rest!r} for {what} (use {_names(q)})")
+    return _Column(i, name, q, None, *units[unit])
+
+
+def _parse_header(tab: _Table, coils: Sequence[str]) -> Cols:
+    cols: Cols = {}
+    for i, name in enumerate(tab.header):
+        col = _column(tab, i, name, coils)
+        if col.key in cols:
+            raise DataError(
+                f"{tab.path}:{tab.header_line}: {col.label}: the same quantity is already in "
+                f"{cols[col.key].label}; keep only one of them"
+            )
+        cols[col.key] = col
+    return cols
+
+
+def _matching_kinds(have: set[str]) -> list[str]:
+    t, dp = "t" in have, "dp" in have
+    found = {
+        "dp_flow": "flow" in have and dp and not t,
+        "current_step": t and "current" in have,
+        "field": "H" in have and "I" in have,
+        "dp_step": t and dp,
+    }
+    return [k for k in KINDS if found[k]]
+
+
+def _detect_kind(tab: _Table, cols: Cols) -> str:
+    at = f"{tab.path}:{tab.header_line}: "
+    names = ", ".join(c.name for c in cols.values())
+    kinds = _matching_kinds({q for q, _ in cols})
+    if not kinds:
+        needs = "; ".join(f"{k} needs {_TAKES[k]}" for k in KINDS)
+        raise DataError(f"{at}the columns {names} match no kind of measurement ({needs}); add or rename columns")
+    if len(kinds) > 1:
+        raise DataError(f"{at}the columns {names} fit both {' and '.join(kinds)}; put each measurement in its own file")
+    kind = kinds[0]
+    for col in cols.values():
+        if col.quantity not in _ALLOWED[kind]:
+            raise DataError(f"{at}{col.label}: does not belong in a {kind} file ({_TAKES[kind]}); remove or move it")
+    return kind
+
+
+# --- the cells ---------------------------------------------------------------------------------
+
+
+def _at(tab: _Table, row: int, col: _Column) -> str:
+    return f"{tab.path}:{tab.lines[row]}: {col.label}: "
+
+
+def _number(tab: _Table, row: int, col: _Column, cell: str) -> float:
+    text = cell
+    if tab.decimal_comma and cell.count(",") == 1 and "." not in cell:
+        text = cell.replace(",", ".")
+    try:
+        x = float(text)
+    except ValueError:
+        raise DataError(f"{_at(tab, row, col)}{cell!r} is not a number; write a decimal number such as 1.5") from None
+    if not math.isfinite(x):
+        raise DataError(f"{_at(tab, row, col)}{cell!r} is not a finite number; give a measured value or drop the row")
+    return x
+
+
+def _cell(tab: _Table, row: int, col: _Column) -> float | str:
+    cell = tab.rows[row][col.index]
+    if not cell:
+        raise DataError(f"{_at(tab, row, col)}the cell is empty; fill it in or delete the row")
+    return cell if col.quantity == "coil" else _number(tab, row, col, cell)
+
+
+def _parse_values(tab: _Table, cols: Cols) -> Vals:
+    """Every cell, row by row (so the first bad cell is reported), in SI units."""
+    got: dict[Key, list[float | str]] = {key: [] for key in cols}
+    for row in range(len(tab.rows)):
+        for key, col in cols.items():
+            got[key].append(_cell(tab, row, col))
+    return {
+        key: np.array(v, dtype=object) if key[0] == "coil" else np.array(v, dtype=float) * cols[key].mul / cols[key].div
+        for key, v in got.items()
+    }
+
+
+def _check_nonnegative(tab: _Table, col: _Column, values: np.ndarray, what: str) -> None:
+    bad = np.flatnonzero(values < 0)
+    if bad.size:
+        row = int(bad[0])
+        raise DataError(f"{_at(tab, row, col)}{what} {tab.rows[row][col.index]} is negative; give its magnitude (≥ 0)")
+
+
+def _time(tab: _Table, cols: Cols, vals: Vals) -> np.ndarray:
+    """The time column (s), checked ≥ 0 and strictly increasing."""
+    col, t = cols[("t", None)], vals[("t", None)]
+    neg = np.flatnonzero(t < 0)
+    back = np.flatnonzero(np.diff(t) <= 0) + 1
+    if neg.size and not (back.size and back[0] < neg[0]):
+        raise DataError(
+            f"{_at(tab, int(neg[0]), col)}time {tab.rows[neg[0]][col.index]} is before the step at t = 0; "
+            "shift the time axis so the step is at t = 0 and drop earlier samples"
+        )
+    if back.size:
+        row = int(back[0])
+        raise DataError(
+            f"{_at(tab, row, col)}time {tab.rows[row][col.index]} does not increase past "
+            f"{tab.rows[row - 1][col.index]} on line {tab.lines[row - 1]}; sort the rows and drop repeated samples"
+        )
+    return t
+
+
+def _constant(tab: _Table, col: _Column, values: np.ndarray) -> _Given:
+    """The one value of a column that must not change, located at the first data row."""
+    for row in range(1, len(values)):
+        if values[row] != values[0]:
+            raise DataError(
+                f"{_at(tab, row, col)}{tab.rows[row][col.index]!r} differs from {tab.rows[0][col.index]!r} on line "
+                f"{tab.lines[0]}; this column must hold the same value on every row (one step per file)"
+            )
+    value = values[0] if col.quantity == "coil" else float(values[0])
+    return _Given(value, f"{tab.path}:{tab.lines[0]}: {col.label}")
+
+
+def _currents(cols: Cols, vals: Vals, coils: Sequence[str], n: int) -> np.ndarray:
+    columns = [vals.get(("I", c), np.zeros(n)) for c in coils]
+    return np.column_stack(columns) if columns else np.zeros((n, 0))
+
+
+def _lines(tab: _Table) -> np.ndarray:
+    return np.array(tab.lines, dtype=int)
+
+
+# --- the sidecar -------------------------------------------------------------------------------
+
+
+def _yaml_mapping(path: Path, shown: str) -> dict:
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DataError(f"{shown}: the sidecar cannot be read ({exc}); save it as UTF-8 text") from None
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"{shown}:{mark.line + 1}" if mark else shown
+        problem = getattr(exc, "problem", None) or "syntax error"
+        raise DataError(f"{where}: the sidecar is not valid YAML ({problem}); fix its syntax") from None
+    if raw is None:
+        return {}
+    if not isinstance(raw, dict):
+        raise DataError(f"{shown}: the sidecar must be a mapping of keys ({', '.join(_SIDECAR_KEYS)})")
+    return raw
+
+
+def _yaml_number(shown: str, key: str, value: object) -> float | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise DataError(
+            f"{shown} (key {key}): {value!r} is not a finite number; write the bare number in the key's unit"
+        )
+    return float(value)
+
+
+def _check_coil(name: str, coils: Sequence[str], where: str) -> None:
+    if name not in coils:
+        raise DataError(
+            f"{where}: unknown coil {name!r}; use one of {_coil_list(coils)} (coil names are case-sensitive)"
+        )
+
+
+def _yaml_voltages(shown: str, raw: object, coils: Sequence[str]) -> dict[str, float]:
+    if raw is None:
+        return {}
+    if not isinstance(raw, dict):
+        raise DataError(f"{shown} (key voltages_V): give a mapping of coil to volts, e.g. {{small: 12}}")
+    out: dict[str, float] = {}
+    for coil, value in raw.items():
+        _check_coil(str(coil), coils, f"{shown} (key voltages_V)")
+        volts = _yaml_number(shown, f"voltages_V.{coil}", value)
+        if volts is None:
+            raise DataError(
+                f"{shown} (key voltages_V.{coil}): the voltage is missing; give it in volts or drop the coil"
+            )
+        out[str(coil)] = volts
+    return out
+
+
+def _load_sidecar(csv_path: str, coils: Sequence[str]) -> _Sidecar:
+    """The optional YAML file next to a step file (same stem, .yaml); absent means empty."""
+    path = Path(csv_path).with_suffix(".yaml")
+    shown = str(path)
+    if not path.is_file():
+        return _Sidecar(shown)
+    raw = _yaml_mapping(path, shown)
+    for key in raw:
+        if key not in _SIDECAR_KEYS:
+            raise DataError(f"{shown}: unknown key {key!r} in the sidecar; use {', '.join(_SIDECAR_KEYS)}")
+    coil = raw.get("coil")
+    if coil is not None:
+        _check_coil(coil if isinstance(coil, str) else repr(coil), coils, f"{shown} (key coil)")
+    flow_lps = _yaml_number(shown, "flow_lps", raw.get("flow_lps"))
+    if flow_lps is not None and flow_lps < 0:
+        raise DataError(f"{shown} (key flow_lps): flow {flow_lps:g} is negative; give its magnitude (≥ 0)")
+    noise = {}
+    for unit, scale in (("A", 1.0), ("bar", 1e5)):
+        sigma = _yaml_number(shown, f"noise_{unit}", raw.get(f"noise_{unit}"))
+        if sigma is not None:
+            if sigma <= 0:
+                raise DataError(f"{shown} (key noise_{unit}): the noise σ must be > 0 {unit}")
+            noise[unit] = sigma * scale
+    return _Sidecar(
+        shown,
+        coil,
+        _yaml_number(shown, "voltage_V", raw.get("voltage_V")),
+        _yaml_voltages(shown, raw.get("voltages_V"), coils),
+        None if flow_lps is None else flow_lps / 1000,
+        noise,
+    )
+
+
+# --- steps: coil, voltages, flow ---------------------------------------------------------------
+
+
+def _show(value: float | str, unit: str, scale: float) -> str:
+    return repr(value) if isinstance(value, str) else f"{value * scale:.6g} {unit}"
+
+
+def _same(a: float | str, b: float | str) -> bool:
+    if isinstance(a, str) or isinstance(b, str):
+        return a == b
+    return math.isclose(a, b, rel_tol=1e-9)
+
+
+def _agree(what: str, unit: str, a: _Given | None, b: _Given, scale: float = 1.0) -> _Given:
+    """`a` (or `b` when `a` is missing), after checking that both give the same value (shown × `scale` in `unit`)."""
+    if a is None:
+        return b
+    if not _same(a.value, b.value):
+        raise DataError(
+            f"{b.where}: {what} is {_show(b.value, unit, scale)} but {a.where} gives {_show(a.value, unit, scale)}; "
+            "make them agree or give the value only once"
+        )
+    return a
+
+
+def _explicit_coil(tab: _Table, cols: Cols, vals: Vals, side: _Sidecar, coils: Sequence[str]) -> str | None:
+    """The coil named by the `coil` column and/or the sidecar."""
+    given = None
+    col = cols.get(("coil", None))
+    if col:
+        given = _constant(tab, col, vals[col.key])
+        _check_coil(str(given.value), coils, given.where)
+    if side.coil is not None:
+        given = _agree("the coil", "", given, _Given(side.coil, side.where("coil")))
+    return None if given is None else str(given.value)
+
+
+def _voltage_sources(tab: _Table, cols: Cols, vals: Vals, side: _Sidecar) -> list[tuple[str, _Given]]:
+    """(coil, voltage) from the V_<coil> columns, then the sidecar's voltages_V."""
+    pairs = [(str(c.coil), _constant(tab, c, vals[c.key])) for c in cols.values() if c.quantity == "V"]
+    return pairs + [(c, _Given(v, side.where("voltages_V"))) for c, v in side.voltages.items()]
+
+
+def _coil_voltage(tab: _Table, cols: Cols, vals: Vals, side: _Sidecar, coil: str | None) -> list[tuple[str, _Given]]:
+    """(coil, voltage) from the voltage_V column and the sidecar's voltage_V, which belong to `coil`."""
+    col = cols.get(("voltage", None))
+    given = [_constant(tab, col, vals[col.key])] if col else []
+    if side.voltage is not None:
+        given.append(_Given(side.voltage, side.where("voltage_V")))
+    if given and coil is None:
+        raise DataError(
+            f"{given[0].where}: voltage_V needs the coil it was applied to; add a 'coil' column or "
+            f"'coil: <name>' to {side.path}, or give V_<coil> columns instead"
+        )
+    return [(str(coil), g) for g in given]
+
+
+def _inferred_coil(tab: _Table, side: _Sidecar, pairs: list[tuple[str, _Given]], coils: Sequence[str]) -> str:
+    """The only coil with a nonzero supply voltage."""
+    stepped = sorted({c for c, g in pairs if g.value != 0}, key=list(coils).index)
+    if len(stepped) == 1:
+        return stepped[0]
+    reason = f"{' and '.join(stepped)} are stepped" if stepped else "no coil is named and none has a voltage"
+    raise DataError(
+        f"{tab.path}: cannot tell which coil's current was measured ({reason}); add a 'coil' column or "
+        f"'coil: <name>' to {side.path}, with <name> one of {_coil_list(coils)}"
+    )
+
+
+def _no_voltage(tab: _Table, side: _Sidecar, coil: str | None) -> DataError:
+    if coil is not None:
+        return DataError(
+            f"{tab.path}: no supply voltage is given for coil {coil}; add a V_{coil} or voltage_V column, "
+            f"or 'voltage_V: <volts>' to {side.path}"
+        )
+    return DataError(
+        f"{tab.path}: no supply voltage is given; add V_<coil> columns or 'voltages_V: {{<coil>: <volts>}}' "
+        f"to {side.path}"
+    )
+
+
+def _drive(
+    tab: _Table, side: _Sidecar, coil: str | None, pairs: list[tuple[str, _Given]], coils: Sequence[str]
+) -> dict[str, float]:
+    """The stepped coils' voltages (V) in `coils` order; `coil` is kept even at 0 V."""
+    given: dict[str, _Given] = {}
+    for c, g in pairs:
+        given[c] = _agree(f"the supply voltage of coil {c}", "V", given.get(c), g)
+    if (coil is not None and coil not in given) or not given:
+        raise _no_voltage(tab, side, coil)
+    volts = {c: float(given[c].value) for c in coils if c in given and (given[c].value != 0 or c == coil)}
+    if not any(volts.values()):
+        raise DataError(f"{tab.path}: every supply voltage is 0 V, so no coil was stepped; give the stepped voltage")
+    return volts
+
+
+def _step_flow(tab: _Table, cols: Cols, vals: Vals, side: _Sidecar) -> float:
+    """The constant flow (m³/s) of a pressure step, from a flow column and/or the sidecar."""
+    given = None
+    col = cols.get(("flow", None))
+    if col:
+        _check_nonnegative(tab, col, vals[col.key], "flow")
+        given = _constant(tab, col, vals[col.key])
+    if side.flow is not None:
+        given = _agree("the flow", "L/s", given, _Given(side.flow, side.where("flow_lps")), scale=1000)
+    if given is None:
+        raise DataError(
+            f"{tab.path}: no flow is given for the pressure step; add a constant {_names('flow')} column "
+            f"or 'flow_lps: <L/s>' to {side.path}"
+        )
+    return float(given.value)
+
+
+# --- the four kinds ----------------------------------------------------------------------------
+
+
+def _flow_curve(tab: _Table, cols: Cols, vals: Vals, coils: Sequence[str]) -> FlowCurve:
+    flow = vals[("flow", None)]
+    _check_nonnegative(tab, cols[("flow", None)], flow, "flow")
+    return FlowCurve(tab.path, flow, vals[("dp", None)], _currents(cols, vals, coils, len(flow)), _lines(tab))
+
+
+def _field_curve(tab: _Table, cols: Cols, vals: Vals, coils: Sequence[str]) -> FieldCurve:
+    h = vals[("H", None)]
+    _check_nonnegative(tab, cols[("H", None)], h, "|H|")
+    return FieldCurve(tab.path, _currents(cols, vals, coils, len(h)), h, _lines(tab))
+
+
+def _current_step(tab: _Table, cols: Cols, vals: Vals, coils: Sequence[str]) -> CurrentStep:
+    side = _load_sidecar(tab.path, coils)
+    t = _time(tab, cols, vals)
+    pairs = _voltage_sources(tab, cols, vals, side)
+    coil = _explicit_coil(tab, cols, vals, side, coils) or _inferred_coil(tab, side, pairs, coils)
+    volts = _drive(tab, side, coil, pairs + _coil_voltage(tab, cols, vals, side, coil), coils)
+    return CurrentStep(tab.path, t, vals[("current", None)], coil, volts, _lines(tab), noise=side.noise.get("A"))
+
+
+def _pressure_step(tab: _Table, cols: Cols, vals: Vals, coils: Sequence[str]) -> PressureStep:
+    side = _load_sidecar(tab.path, coils)
+    t = _time(tab, cols, vals)
+    flow = _step_flow(tab, cols, vals, side)
+    coil = _explicit_coil(tab, cols, vals, side, coils)
+    pairs = _voltage_sources(tab, cols, vals, side) + _coil_voltage(tab, cols, vals, side, coil)
+    return PressureStep(tab.path, t, vals[("dp", None)], flow, _drive(tab, side, coil, pairs, coils), _lines(tab),
+                        noise=side.noise.get("bar"))
+
+
+_BUILDERS: dict[str, Callable[[_Table, Cols, Vals, Sequence[str]], Measurement]] = {
+    "dp_flow": _flow_curve,
+    "current_step": _current_step,
+    "field": _field_curve,
+    "dp_step": _pressure_step,
+}
+
+
+def read_measurement(path: str | Path, coil_names: Sequence[str]) -> Measurement:
+    """Read one measured-data CSV (and, for steps, its sidecar) into SI units; user mistakes raise DataError."""
+    coils = tuple(coil_names)
+    tab = _read_table(path)
+    cols = _parse_header(tab, coils)
+    kind = _detect_kind(tab, cols)
+    if len(tab.rows) < MIN_ROWS:
+        raise DataError(
+            f"{tab.path}: only {len(tab.rows)} data row{'' if len(tab.rows) == 1 else 's'}; a measurement needs "
+            f"at least {MIN_ROWS}, so add rows or check that they are not commented out"
+        )
+    return _BUILDERS[kind](tab, cols, _parse_values(tab, cols), coils)
+
+
+def read_measurements(paths: Sequence[str | Path], coil_names: Sequence[str]) -> tuple[Measurement, ...]:
+    """Read several files, in order; the first mistake raises DataError."""
+    return tuple(read_measurement(p, coil_names) for p in paths)
+
+
+# --- writing -----------------------------------------------------------------------------------
+
+
+def _fmt(values: np.ndarray) -> list[str]:
+    return [repr(float(x)) for x in values]
+
+
+def _current_columns(m: FlowCurve | FieldCurve, coils: Sequence[str]) -> tuple[list[str], list[list[str]]]:
+    currents = np.asarray(m.currents, dtype=float)
+    if currents.ndim != 2 or currents.shape[1] != len(coils):
+        raise DataError(
+            f"{m.path}: the measurement has currents of shape {currents.shape} but {len(coils)} coil names "
+            f"({_coil_list(coils)}) were given; pass the coil names it was read with"
+        )
+    return [f"I_{c}_A" for c in coils], [_fmt(currents[:, j]) for j in range(len(coils))]
+
+
+def _voltage_columns(m: CurrentStep | PressureStep, coils: Sequence[str], n: int) -> tuple[list[str], list[list[str]]]:
+    for c in m.voltages:
+        _check_coil(c, coils, f"{m.path} (voltages)")
+    stepped = [c for c in coils if c in m.voltages]
+    return [f"V_{c}_V" for c in stepped], [[repr(float(m.voltages[c]))] * n for c in stepped]
+
+
+def _canonical(m: Measurement, coils: Sequence[str]) -> tuple[list[str], list[list[str]]]:
+    """Header and columns (as text, SI units) of the file that reads back as `m`."""
+    match m:
+        case FlowCurve():
+            names, currents = _current_columns(m, coils)
+            return ["flow_m3ps", "dp_Pa", *names], [_fmt(m.flow), _fmt(m.dp), *currents]
+        case FieldCurve():
+            names, currents = _current_columns(m, coils)
+            return [*names, "H_Apm"], [*currents, _fmt(m.h)]
+        case CurrentStep():
+            _check_coil(m.coil, coils, f"{m.path} (coil)")
+            if m.coil not in m.voltages:
+                raise DataError(f"{m.path}: the voltages do not include the measured coil {m.coil}; add its voltage")
+            names, volts = _voltage_columns(m, coils, len(m.t))
+            return ["t_s", "current_A", "coil", *names], [_fmt(m.t), _fmt(m.current), [m.coil] * len(m.t), *volts]
+        case PressureStep():
+            names, volts = _voltage_columns(m, coils, len(m.t))
+            flow = [repr(float(m.flow))] * len(m.t)
+            return ["t_s", "dp_Pa", "flow_m3ps", *names], [_fmt(m.t), _fmt(m.dp), flow, *volts]
+    raise TypeError(f"not a measurement: {type(m).__name__}")
+
+
+def write_measurement(m: Measurement, path: str | Path, coil_names: Sequence[str]) -> Path:
+    """Write `m` as a self-contained canonical CSV (SI units, repr-precision floats) that reads back exactly."""
+    header, columns = _canonical(m, tuple(coil_names))
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(header)
+    writer.writerows(zip(*columns, strict=True))
+    try:
+        return atomic_write_text(Path(path), buf.getvalue())
+    except OSError as exc:
+        raise DataError(f"{path}: cannot be written ({exc.strerror}); check that its folder exists") from None
+
+
+# --- describing --------------------------------------------------------------------------------
+
+
+def _count(n: int, what: str) -> str:
+    return f"{n} {what}{'' if n == 1 else 's'}"
+
+
+def _span(t: np.ndarray) -> str:
+    return f"{t[0]:g}–{t[-1]:g} s"
+
+
+def _volts(voltages: dict[str, float]) -> str:
+    return ", ".join(f"{c} at {v:g} V" for c, v in voltages.items())
+
+
+def describe(m: Measurement) -> str:
+    """One short line saying what `m` holds."""
+    match m:
+        case FlowCurve():
+            settings = len({tuple(row) for row in np.asarray(m.currents)})
+            return f"ΔP–flow, {_count(settings, 'current setting')}, {_count(len(m.flow), 'point')}"
+        case FieldCurve():
+            top = float(np.abs(m.currents).max()) if np.size(m.currents) else 0.0
+            return f"|H| vs coil currents, {_count(len(m.h), 'point')}, |I| ≤ {top:g} A"
+        case CurrentStep():
+            others = {c: v for c, v in m.voltages.items() if c != m.coil}
+            also = f" (with {_volts(others)})" if others else ""
+            v = m.voltages.get(m.coil, 0.0)
+            return f"current step of coil {m.coil} at {v:g} V{also}, {_count(len(m.t), 'sample')}, {_span(m.t)}"
+        case PressureStep():
+            return f"ΔP step at {m.flow * 1000:g} L/s, {_volts(m.voltages)}, {_count(len(m.t), 'sample')}, {_span(m.t)}"
+    raise TypeError(f"not a measurement: {type(m).__name__}")

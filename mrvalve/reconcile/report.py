@@ -1,0 +1,184 @@
+"""What reconciliation found, as a JSON-ready summary, a Markdown report and the updated config."""
+
+from __future__ import annotations
+
+import copy
+import math
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ..io.files import atomic_write_text
+from .effects import EFFECTS
+from .fit import ModelFit, Reconciliation
+from .measured import describe
+from .residuals import Gap, observed
+
+UNITS = {"dp_flow": ("bar", 1e-5), "dp_step": ("bar", 1e-5), "current_step": ("A", 1.0), "field": ("kA/m", 1e-3)}
+
+
+def _num(x: float) -> float | None:
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _gap(g: Gap, kind: str) -> dict:
+    unit, scale = UNITS[kind]
+    return {"rms": _num(g.rms * scale), "max": _num(g.max_abs * scale), "unit": unit,
+            "normalised_rms": _num(g.normalised), "runs_z": _num(g.runs_z)}
+
+
+def _parameters(fit: ModelFit, effect_id: str) -> dict:
+    out = {}
+    for p in EFFECTS[effect_id].parameters:
+        key = f"{effect_id}.{p.name}"
+        lo, hi = fit.intervals[key]
+        out[p.name] = {"value": _num(fit.values[key]), "ci95": [_num(lo), _num(hi)], "unit": p.unit}
+    return out
+
+
+def summary(rec: Reconciliation) -> dict:
+    """Everything a user or a script needs: data, baseline disagreement, named effects, before/after gaps."""
+    effects = []
+    for r in rec.rounds:
+        if r.chosen is None:
+            continue
+        chosen = next(c for c in r.candidates if c.id == r.chosen)
+        effects.append({
+            "id": r.chosen,
+            "meaning": EFFECTS[r.chosen].meaning,
+            "parameters": _parameters(rec.final, r.chosen),
+            "delta_bic": _num(chosen.delta_bic),
+            "gap_before": _num(r.before.gap),
+            "gap_after": _num(chosen.fit.gap),
+            "indistinguishable_from": list(r.alternatives),
+        })
+    free = {f.key: {"value": _num(rec.final.values[f.key]),
+                    "ci95": [_num(v) for v in rec.final.intervals[f.key]]} for f in rec.settings.free}
+    return {
+        "valve": rec.valve,
+        "verdict": rec.verdict,
+        "effects": effects,
+        "free_parameters": free,
+        "gap_before": _num(rec.baseline.gap),
+        "gap_after": _num(rec.final.gap),
+        "measurements": [
+            {"file": m.label, "kind": m.kind, "what": describe(m), "noise": _num(s * UNITS[m.kind][1]),
+             "unit": UNITS[m.kind][0], "before": _gap(b.gap, m.kind), "after": _gap(a.gap, m.kind)}
+            for m, s, b, a in zip(rec.measurements, rec.noise, rec.baseline.datasets, rec.final.datasets,
+                                  strict=True)
+        ],
+        "regions_before": [r.describe() for r in rec.baseline.regions],
+        "region_gaps": _region_gaps(rec),
+        "regions_after": [r.describe() for r in rec.final.regions],
+        "rounds": [
+            {"candidates": [{"id": c.id, "delta_bic": _num(c.delta_bic),
+                             "gap": _num(c.fit.gap) if c.fit else None,
+                             "parameters": {k.split(".", 1)[1]: _num(v) for k, v in c.fit.values.items()
+                                            if k.startswith(c.id + ".")} if c.fit else {},
+                             "note": c.note} for c in r.candidates],
+             "chosen": r.chosen}
+            for r in rec.rounds
+        ],
+        "not_applicable": dict(rec.skipped),
+        "significance_delta_bic": rec.settings.significance,
+    }
+
+
+def _region_gaps(rec: Reconciliation) -> list[dict]:
+    """RMS and max |model − data| over each of the baseline's systematic regions, before and after."""
+    out = []
+    labels = [m.label for m in rec.measurements]
+    for r in rec.baseline.regions:
+        k = labels.index(r.measurement)
+        m, rows = rec.measurements[k], list(r.rows)
+        unit, scale = UNITS[m.kind]
+        y = observed(m)[rows]
+        entry = {"region": r.describe(), "unit": unit}
+        for name, fit in (("before", rec.baseline), ("after", rec.final)):
+            res = (fit.datasets[k].prediction[rows] - y) * scale
+            entry[name] = {"rms": _num(np.sqrt(np.mean(res**2))), "max": _num(np.max(np.abs(res)))}
+        out.append(entry)
+    return out
+
+
+def reconciled_config(rec: Reconciliation, data_files: list[str]) -> dict:
+    """The final model's config with a `reconciled:` record of what was fitted (values, 95 % intervals)."""
+    raw = copy.deepcopy(rec.final.raw)
+    info = summary(rec)
+    raw["reconciled"] = {
+        "data": list(data_files),
+        "verdict": rec.verdict,
+        "gap_before_sigma": info["gap_before"],
+        "gap_after_sigma": info["gap_after"],
+        "effects": [{"id": e["id"], "meaning": e["meaning"], "parameters": e["parameters"],
+                     "delta_bic": e["delta_bic"]} for e in info["effects"]],
+    }
+    if info["free_parameters"]:
+        raw["reconciled"]["free_parameters"] = info["free_parameters"]
+    return raw
+
+
+def write_config(raw: dict, path: str | Path) -> Path:
+    text = "# written by mrvalve reconcile: the config with the named effects switched on\n"
+    text += yaml.safe_dump(_plain(raw), sort_keys=False, allow_unicode=True, width=100)
+    return atomic_write_text(Path(path), text)
+
+
+def _plain(x):
+    """numpy scalars → Python numbers, recursively (for yaml.safe_dump)."""
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_plain(v) for v in x]
+    if hasattr(x, "item") and not isinstance(x, str):
+        return x.item()
+    return x
+
+
+def report_text(info: dict) -> str:
+    """The summary as Markdown: verdict, data, disagreements, candidates, named effects, before/after table."""
+    lines = [f"# Reconciliation of {info['valve']}", "", f"**Verdict:** {info['verdict']}", "", "## Data", ""]
+    lines += [f"- `{m['file']}`: {m['what']}; noise σ ≈ {m['noise']:.3g} {m['unit']}" for m in info["measurements"]]
+    lines += ["", "## Where the baseline model disagrees", ""]
+    lines += [f"- {r}" for r in info["regions_before"]] or ["- nowhere beyond the noise"]
+    if info["region_gaps"]:
+        lines += ["", "| region | unit | RMS before | max before | RMS after | max after |",
+                  "|---|---|---:|---:|---:|---:|"]
+        lines += [f"| {g['region']} | {g['unit']} | {g['before']['rms']:.4g} | {g['before']['max']:.4g} | "
+                  f"{g['after']['rms']:.4g} | {g['after']['max']:.4g} |" for g in info["region_gaps"]]
+    for k, r in enumerate(info["rounds"], start=1):
+        lines += ["", f"## Round {k}: candidate effects (ΔBIC ≥ {info['significance_delta_bic']:g} to be named)", "",
+                  "| effect | ΔBIC | gap (σ) | fitted |", "|---|---:|---:|---|"]
+        for c in r["candidates"]:
+            fitted = ", ".join(f"{n} = {v:.4g}" for n, v in c["parameters"].items()) or c["note"]
+            gap = f"{c['gap']:.2f}" if c["gap"] is not None else "–"
+            dbic = f"{c['delta_bic']:.1f}" if c["delta_bic"] is not None else "–"
+            mark = " **named**" if c["id"] == r["chosen"] else ""
+            lines.append(f"| {c['id']}{mark} | {dbic} | {gap} | {fitted} |")
+    if info["effects"]:
+        lines += ["", "## Named effects", ""]
+        for e in info["effects"]:
+            params = "; ".join(f"{n} = {p['value']:.4g} {p['unit']} (95 % CI {p['ci95'][0]:.4g}…{p['ci95'][1]:.4g})"
+                               for n, p in e["parameters"].items())
+            alt = f" Indistinguishable on these data from: {', '.join(e['indistinguishable_from'])}." \
+                if e["indistinguishable_from"] else ""
+            lines.append(f"- **{e['id']}** — {e['meaning']}: {params}. ΔBIC {e['delta_bic']:.1f}; gap "
+                         f"{e['gap_before']:.2f} σ → {e['gap_after']:.2f} σ.{alt}")
+    if info["free_parameters"]:
+        lines += ["", "## Free baseline parameters (reconcile.free)", ""]
+        lines += [f"- `{key}` = {p['value']:.4g} (95 % CI {p['ci95'][0]:.4g}…{p['ci95'][1]:.4g})"
+                  for key, p in info["free_parameters"].items()]
+    lines += ["", "## Gap before and after", "", "| data | unit | RMS before | max before | RMS after | max after "
+              "| RMS/σ before | RMS/σ after |", "|---|---|---:|---:|---:|---:|---:|---:|"]
+    for m in info["measurements"]:
+        b, a = m["before"], m["after"]
+        lines.append(f"| {m['file']} | {b['unit']} | {b['rms']:.4g} | {b['max']:.4g} | {a['rms']:.4g} | "
+                     f"{a['max']:.4g} | {b['normalised_rms']:.2f} | {a['normalised_rms']:.2f} |")
+    lines.append(f"| **all** | | | | | | {info['gap_before']:.2f} | {info['gap_after']:.2f} |")
+    if info["regions_after"]:
+        lines += ["", "## Still systematic after reconciliation", ""] + [f"- {r}" for r in info["regions_after"]]
+    if info["not_applicable"]:
+        lines += ["", "## Not tried", ""] + [f"- {k}: {v}" for k, v in info["not_applicable"].items()]
+    return "\n".join(lines) + "\n"

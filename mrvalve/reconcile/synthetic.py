@@ -1,0 +1,170 @@
+"""Synthetic measurements with a hidden effect: the test bench of reconciliation.
+
+A *campaign* is the set of rig tests a user would run on a valve: ΔP–flow
+curves at a few coil states, a supply step on each coil (current), the gap
+field against current, and the pressure build-up after switching at the
+response flow. `synthesise` runs the model with some effects switched on at
+given strengths, adds Gaussian noise of a fraction of each signal's range,
+and returns measurements in the readers' dataclasses.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Mapping, Sequence
+from dataclasses import replace
+
+import numpy as np
+
+from ..design import Design
+from ..evaluation.spec import LPS, eval_spec
+from ..io.config import design_from_dict, load_design
+from .effects import EFFECTS
+from .forward import Forward
+from .measured import CurrentStep, FieldCurve, FlowCurve, Measurement, PressureStep
+
+KINDS = ("dp_flow", "current_step", "field", "dp_step")
+
+# Strengths a hidden effect is drawn from: clearly present, within what real valves show.
+PLAUSIBLE: dict[str, dict[str, tuple[float, float]]] = {
+    "shear_thinning": {"onset_per_s": (5e3, 3e4), "index": (0.25, 0.5)},
+    "minor_losses": {"K": (2.0, 8.0)},
+    "yield_stress_scale": {"scale": (0.55, 0.8)},
+    "flow_field_loss": {"Q_c_lps": (0.1, 0.4)},
+    "core_saturation": {"J_sat_T": (0.9, 1.4)},
+    "eddy_currents": {"sigma_MS_m": (2.0, 8.0)},
+    "coil_heating": {"dT_K": (30.0, 80.0)},
+    "source_resistance": {"R_s_ohm": (1.5, 5.0)},
+    "fluid_compressibility": {"C_ml_per_bar": (0.05, 0.3)},
+    "chain_formation": {"tau_ms": (3.0, 12.0)},
+    "friction_offset": {"dp0_bar": (0.5, 2.0)},
+}
+
+
+def draw_strength(effect_id: str, rng: np.random.Generator) -> dict[str, float]:
+    """Random parameter values for a hidden effect (log-uniform over PLAUSIBLE; the offset's sign is random)."""
+    out = {}
+    for name, (lo, hi) in PLAUSIBLE[effect_id].items():
+        out[name] = float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
+    if effect_id == "friction_offset":
+        out["dp0_bar"] *= float(rng.choice([-1.0, 1.0]))
+    return out
+
+
+def campaign(design: Design, kinds: Sequence[str] = KINDS, duration: float = 0.5, samples: int = 240,
+             flows: int = 11) -> tuple[Measurement, ...]:
+    """Measurement templates (values zero) for `design`: which points a rig would record.
+
+    ΔP–flow at 0.02…0.5 L/s in the off state, each coil alone at half and
+    full operating current, and all coils on; a step of each supplied coil alone (`samples` points over `duration`
+    s, denser early); the gap field of each coil alone from 0 to its
+    operating current; the pressure build-up after stepping all supplied
+    coils at the response flow.
+    """
+    coils = design.geometry.coils
+    n = len(coils)
+    on = np.array([c.operating_current or 0.0 for c in coils])
+    supplied = {c.name: c.supply_voltage for c in coils if c.supply_voltage}
+    t = np.unique(np.concatenate([np.geomspace(2e-4, duration, samples // 2), np.linspace(0, duration, samples // 2)]))
+    out: list[Measurement] = []
+    if "dp_flow" in kinds:
+        states = [np.zeros(n)] + [np.where(np.arange(n) == k, level * on, 0.0) for k in range(n) for level in (0.5, 1)]
+        if n > 1:
+            states.append(on)
+        q = np.linspace(0.02, 0.5, flows) * LPS
+        currents = np.vstack([np.tile(s, (len(q), 1)) for s in states])
+        flow = np.tile(q, len(states))
+        out.append(FlowCurve("dp_flow.csv", flow, np.zeros(len(flow)), currents, _lines(len(flow))))
+    if "current_step" in kinds:
+        for name, volts in supplied.items():
+            out.append(CurrentStep(f"step_{name}.csv", t, np.zeros(len(t)), name, {name: volts}, _lines(len(t))))
+    if "field" in kinds:
+        rows = [np.where(np.arange(n) == k, s * on, 0.0) for k in range(n) for s in np.linspace(0.0, 1.0, 9)]
+        currents = np.array(rows)
+        out.append(FieldCurve("field.csv", currents, np.zeros(len(currents)), _lines(len(currents))))
+    if "dp_step" in kinds and supplied:
+        flow = eval_spec(design).hydraulics.response_flow
+        out.append(PressureStep("dp_step.csv", t, np.zeros(len(t)), flow, dict(supplied), _lines(len(t))))
+    return tuple(out)
+
+
+def _lines(n: int) -> np.ndarray:
+    return np.arange(2, n + 2)
+
+
+def synthesise(
+    design: Design,
+    templates: Sequence[Measurement],
+    hidden: Mapping[str, Mapping[str, float]],
+    noise: float,
+    rng: np.random.Generator,
+    cache_dir=None,
+) -> tuple[Measurement, ...]:
+    """`templates` filled with the model's values with the `hidden` effects on (id → parameter values).
+
+    Each measurement gets Gaussian noise of σ = `noise` × its signal's range.
+    """
+    raw = design.raw
+    for effect_id, values in hidden.items():
+        raw = EFFECTS[effect_id].configured(raw, values, design)
+    predictions = Forward(design, templates, cache_dir).predict(raw)
+    out = []
+    for k, m in enumerate(templates):
+        clean = predictions[k]
+        sigma = noise * float(np.ptp(clean) or np.max(np.abs(clean)) or 1.0)
+        out.append(_with_values(m, clean + rng.normal(0.0, sigma, len(clean))))
+    return tuple(out)
+
+
+def _with_values(m: Measurement, y: np.ndarray) -> Measurement:
+    if isinstance(m, FlowCurve | PressureStep):
+        return replace(m, dp=y)
+    if isinstance(m, CurrentStep):
+        return replace(m, current=y)
+    return replace(m, h=np.maximum(y, 0.0))
+
+
+def with_linear_steel(design: Design, mu_r: float = 1500.0) -> Design:
+    """`design` with every steel part made of one linear steel of relative permeability `mu_r` (no saturation).
+
+    The model a FEMM user starts from; the baseline for hidden core saturation.
+    """
+    raw = copy.deepcopy(design.raw)
+    steels = sorted({r.material for r in design.geometry.regions if design.materials[r.material].kind == "steel"})
+    raw.setdefault("materials", {})["steel_linear"] = {"like": steels[0], "mu_r": mu_r}
+    for key, material in raw["geometry"]["materials"].items():
+        if material in steels:
+            raw["geometry"]["materials"][key] = "steel_linear"
+    return design_from_dict(raw, f"{design.source} (linear steel)")
+
+
+STATIC = ("dp_flow",)
+STEPS = ("current_step", "dp_step")
+HIDDEN_EFFECT_CASES: dict[str, tuple[str, tuple[str, ...]]] = {
+    # effect id → (valve config, or "linear": the original valve with linear steel; measurement kinds)
+    "shear_thinning": ("configs/original_single_coil.yaml", STATIC),
+    "minor_losses": ("configs/original_single_coil.yaml", STATIC),
+    "yield_stress_scale": ("configs/original_single_coil.yaml", STATIC),
+    "flow_field_loss": ("configs/original_single_coil.yaml", STATIC),
+    "friction_offset": ("configs/original_single_coil.yaml", STATIC),
+    "core_saturation": ("linear", ("dp_flow", "field")),
+    "eddy_currents": ("configs/original_single_coil.yaml", STEPS),
+    "coil_heating": ("configs/dual_coil_051.yaml", ("current_step",)),  # two coils tell heating from a source R
+    "source_resistance": ("configs/dual_coil_051.yaml", ("current_step",)),
+    "fluid_compressibility": ("configs/original_single_coil.yaml", STEPS),
+    "chain_formation": ("configs/original_single_coil.yaml", STEPS),
+}
+"""Which valve and which rig tests reveal each effect: the campaigns of the hidden-effect tests and benchmark."""
+
+NULL_CASES: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("configs/original_single_coil.yaml", ("dp_flow", "field", "current_step", "dp_step")),
+    ("configs/dual_coil_051.yaml", ("dp_flow", "current_step")),
+    ("linear", ("dp_flow", "field")),
+)
+
+
+def case_design(which: str) -> Design:
+    """The design of a case: a config path, or "linear" for the original valve with linear steel."""
+    if which == "linear":
+        return with_linear_steel(load_design("configs/original_single_coil.yaml"))
+    return load_design(which)

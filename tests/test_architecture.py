@@ -1,0 +1,133 @@
+"""The package's import rules: layers import only downwards, no module imports itself back, studies and
+reconcile stay apart, and the command line starts without the heavy libraries.
+
+Layers, lowest first (a module may import its own layer and those below it):
+units/errors/risetime/version → materials, coil, geometry → magnetics → design → io → tables, solve
+→ hydraulics → evaluation → studies | reconcile → plots → cli.
+"""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import shipped
+
+PACKAGE = shipped.ROOT / "mrvalve"
+LAYERS = {
+    "units": 0, "errors": 0, "risetime": 0, "version": 0,
+    "materials": 1, "coil": 1, "geometry": 1,
+    "magnetics": 2,
+    "design": 3,
+    "io": 4,
+    "tables": 5, "solve": 5,
+    "hydraulics": 6,
+    "evaluation": 7,
+    "studies": 8, "reconcile": 8,
+    "plots": 9,
+    "cli": 10, "__main__": 10,
+}
+APART = {("studies", "reconcile"), ("reconcile", "studies")}
+
+
+def _module_name(path: Path) -> str:
+    parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _imports(path: Path) -> set[str]:
+    """The mrvalve modules `path` imports, at any depth of the file (lazy imports inside functions count)."""
+    name = _module_name(path)
+    package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                module = ".".join(base + ([node.module] if node.module else []))
+            else:
+                module = node.module or ""
+            if module.split(".")[0] != "mrvalve":
+                continue
+            for alias in node.names:
+                candidate = f"{module}.{alias.name}"
+                out.add(candidate if _exists(candidate) else module)
+        elif isinstance(node, ast.Import):
+            out.update(a.name for a in node.names if a.name.split(".")[0] == "mrvalve")
+    return out - {name}
+
+
+def _exists(module: str) -> bool:
+    rel = Path(*module.split(".")[1:])
+    return (PACKAGE / rel).with_suffix(".py").exists() or (PACKAGE / rel / "__init__.py").exists()
+
+
+def _layer(module: str) -> str:
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else "__init__"
+
+
+GRAPH = {_module_name(p): _imports(p) for p in sorted(PACKAGE.rglob("*.py"))}
+
+
+def test_every_module_has_a_layer():
+    assert {_layer(m) for m in GRAPH} - {"__init__"} <= set(LAYERS)
+
+
+@pytest.mark.parametrize("module", sorted(m for m in GRAPH if _layer(m) != "__init__"))
+def test_imports_go_down_the_layers(module):
+    mine = _layer(module)
+    wrong = []
+    for target in sorted(GRAPH[module]):
+        theirs = _layer(target)
+        if theirs == mine:
+            continue
+        if theirs == "__init__" or LAYERS[theirs] > LAYERS[mine] or (mine, theirs) in APART:
+            wrong.append(f"{module} ({mine}) imports {target} ({theirs})")
+    assert not wrong, "\n".join(wrong)
+
+
+def test_no_import_cycles():
+    """Tarjan's strongly connected components over the module graph: every one must be a single module."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    cycles = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in GRAPH.get(v, ()):
+            if w not in GRAPH:
+                continue
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                cycles.append(sorted(component))
+
+    for v in GRAPH:
+        if v not in index:
+            visit(v)
+    assert not cycles, cycles
+
+
+def test_the_command_line_starts_without_heavy_libraries():
+    """`mrvalve --help` imports neither scipy nor matplotlib nor pandas (they load inside the commands)."""
+    code = ("import sys; from mrvalve.cli import app; "
+            "print(' '.join(m for m in ('scipy', 'matplotlib', 'pandas', 'dask', 'pymoo', 'shapely') "
+            "if m in sys.modules))")
+    loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert loaded == []
