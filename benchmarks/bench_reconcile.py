@@ -24,7 +24,8 @@ from pathlib import Path
 import numpy as np
 from joblib import Parallel, delayed
 
-from mrvalve.reconcile.fit import reconcile, reconcile_settings
+from mrvalve import reconcile
+from mrvalve.reconcile.fit import reconcile_settings
 from mrvalve.reconcile.synthetic import (
     HIDDEN_EFFECT_CASES,
     NULL_CASES,

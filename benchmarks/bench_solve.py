@@ -11,8 +11,7 @@ from __future__ import annotations
 import sys
 import time
 
-from mrvalve.design import with_currents
-from mrvalve.io.config import load_design
+from mrvalve import load_design, with_currents
 from mrvalve.magnetics.fd import FdSettings, prepare
 
 

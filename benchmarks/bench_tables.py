@@ -10,9 +10,8 @@ from __future__ import annotations
 import sys
 import time
 
-from mrvalve.io.config import load_design
+from mrvalve import build_table, load_design
 from mrvalve.magnetics.fd import prepare
-from mrvalve.tables.table import build_table
 
 
 def main(config: str = "configs/dual_coil_051.yaml") -> None:

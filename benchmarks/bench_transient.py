@@ -12,8 +12,7 @@ from __future__ import annotations
 import sys
 import time
 
-from mrvalve.evaluation.transient import eddy_current_model
-from mrvalve.io.config import load_design
+from mrvalve import eddy_current_model, load_design
 from mrvalve.magnetics.transient import DEFAULT_STEPS
 
 

@@ -1,6 +1,85 @@
 """mrvalve: axisymmetric magnetics, lookup tables and design tools for MR valves.
 
 SI units inside the package; millimetres appear only in config files.
+
+The public API follows the data's one-way flow::
+
+    design = mrvalve.load_design("configs/dual_coil_051.yaml")      # config → Design
+    solution = mrvalve.solve_design(design)                           # → FieldSolution
+    table = mrvalve.build_table(design, mrvalve.point_solver(design)) # → Table over coil currents
+    evaluation = mrvalve.evaluate(design, table)                      # → ΔP(Q), responses, requirements
+
+and on to `run_sweep`, `run_optimisation` and `reconcile`. Each name loads its
+module on first use, so ``import mrvalve`` (and the command line) stays fast.
 """
 
-__version__ = "0.1.0"
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+from .version import __version__
+
+_WHERE = {  # public name → the module that defines it
+    "MrvalveError": "errors", "ConfigError": "errors",
+    "Design": "design", "with_currents": "design",
+    "load_design": "io.config", "design_from_dict": "io.config",
+    "Geometry": "geometry.model",
+    "Material": "materials", "load_library": "materials",
+    "FieldSolution": "magnetics.solution",
+    "solve_design": "solve", "point_solver": "solve",
+    "Table": "tables.table", "build_table": "tables.build", "current_axes": "tables.grid",
+    "load_table": "tables.store", "save_table": "tables.store", "cached_table": "tables.store",
+    "EvalSpec": "evaluation.spec", "eval_spec": "evaluation.spec",
+    "Evaluation": "evaluation.evaluate", "evaluate": "evaluation.evaluate",
+    "evaluation_summary": "evaluation.report",
+    "simulate_step": "evaluation.transient", "eddy_current_model": "evaluation.transient",
+    "TransientResult": "magnetics.transient", "SwitchOff": "magnetics.transient",
+    "run_sweep": "studies.sweep", "load_sweep": "studies.sweepspec",
+    "run_optimisation": "studies.optimise",
+    "read_measurements": "reconcile.measured", "reconcile": "reconcile.fit",
+    "Reconciliation": "reconcile.fit",
+}
+
+__all__ = [
+    "__version__", "ConfigError", "Design", "EvalSpec", "Evaluation", "FieldSolution", "Geometry", "Material",
+    "MrvalveError", "Reconciliation", "SwitchOff", "Table", "TransientResult", "build_table", "cached_table",
+    "current_axes", "design_from_dict", "eddy_current_model", "eval_spec", "evaluate", "evaluation_summary",
+    "load_design", "load_library", "load_sweep", "load_table", "point_solver", "read_measurements", "reconcile",
+    "run_optimisation", "run_sweep", "save_table", "simulate_step", "solve_design", "with_currents",
+]  # = __version__ and the keys of _WHERE (tests/test_architecture.py checks)
+
+if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names load lazily
+    from .design import Design, with_currents
+    from .errors import ConfigError, MrvalveError
+    from .evaluation.evaluate import Evaluation, evaluate
+    from .evaluation.report import evaluation_summary
+    from .evaluation.spec import EvalSpec, eval_spec
+    from .evaluation.transient import eddy_current_model, simulate_step
+    from .geometry.model import Geometry
+    from .io.config import design_from_dict, load_design
+    from .magnetics.solution import FieldSolution
+    from .magnetics.transient import SwitchOff, TransientResult
+    from .materials import Material, load_library
+    from .reconcile.fit import Reconciliation, reconcile
+    from .reconcile.measured import read_measurements
+    from .solve import point_solver, solve_design
+    from .studies.optimise import run_optimisation
+    from .studies.sweep import run_sweep
+    from .studies.sweepspec import load_sweep
+    from .tables.build import build_table
+    from .tables.grid import current_axes
+    from .tables.store import cached_table, load_table, save_table
+    from .tables.table import Table
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _WHERE:
+        raise AttributeError(f"module 'mrvalve' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

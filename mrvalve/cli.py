@@ -12,9 +12,18 @@ from typing import Annotated
 import typer
 
 from .errors import MrvalveError
-from .io.config import load_design
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__)
+_HELP = ("Design tools for the magnetics of magneto-rheological valves: solve a valve, tabulate it over its coil "
+         "currents, evaluate pressure drop and response, sweep, optimise, reconcile with rig data.")
+app = typer.Typer(add_completion=False, no_args_is_help=True, help=_HELP, rich_markup_mode=None,
+                  pretty_exceptions_enable=False)  # plain help and errors: no rich import at start-up
+
+
+def load_design(path: Path):
+    """The validated design of a config file (the parser, and numpy/shapely with it, load on first use)."""
+    from .io.config import load_design as load
+
+    return load(path)
 
 
 @app.callback()
@@ -75,7 +84,9 @@ def tables(
 ) -> None:
     """Tabulate gap field and coil flux linkage / inductance over the grid of coil currents."""
     from .solve import point_solver
-    from .tables.table import CHECK_RTOL, build_table, check_table, save_table, table_folder
+    from .tables.build import build_table
+    from .tables.store import check_table, save_table, table_folder
+    from .tables.table import CHECK_RTOL
 
     try:
         design = load_design(config)
@@ -153,8 +164,8 @@ def optimise(
     out: Annotated[Path | None, typer.Option(help="output folder (default results/optimise/<name>_<N>coil)")] = None,
 ) -> None:
     """Search the design variables for N coils under the config's requirements; write the best config."""
-    from .studies.optimise.report import summary_text
-    from .studies.optimise.search import run_optimisation
+    from .plots.optimise import write_optimisation_figures
+    from .studies.optimise import run_optimisation, summary_text
 
     folder = out if out is not None else Path("results") / "optimise" / f"{config.stem}_{coils}coil"
     try:
@@ -163,6 +174,7 @@ def optimise(
                                       progress=advance)
     except MrvalveError as exc:
         _fail(exc)
+    result = write_optimisation_figures(result, folder)
     typer.echo(summary_text(result))
 
 
@@ -254,7 +266,8 @@ def femm_lua(
         design = load_design(config)
         amps = with_currents(design, _parse_currents(current or []))
         results = output.resolve().with_name(output.stem + "_results.txt")
-        output.write_text(render_lua(design, amps, str(results)), encoding="utf-8")
+        script = render_lua(design.geometry, design.materials, amps, str(results), grid=design.settings.grid)
+        output.write_text(script, encoding="utf-8")
     except MrvalveError as exc:
         _fail(exc)
     typer.echo(f"{output}: FEMM script written; it writes its results to {results}")
@@ -275,7 +288,7 @@ def evaluate(
     from .evaluation.evaluate import evaluate as run_evaluation
     from .evaluation.report import evaluation_summary, evaluation_text
     from .evaluation.spec import eval_spec
-    from .plots.field import evaluation_plots
+    from .plots.evaluation import evaluation_plots
 
     try:
         design = load_design(config)
@@ -299,7 +312,8 @@ def evaluate(
 def _table_for(design, folder: Path | None):
     """The design's lookup table: the given folder, else results/<name> when current, else built now."""
     from .solve import point_solver
-    from .tables.table import build_table, load_table, table_folder
+    from .tables.build import build_table
+    from .tables.store import load_table, table_folder
 
     if folder is not None:
         table = load_table(folder)
@@ -342,7 +356,7 @@ def reconcile(
         folder = out if out is not None else Path("results") / "reconcile" / design.name
         folder.mkdir(parents=True, exist_ok=True)
         with _status() as status:
-            result = run_reconcile(design, measurements, settings, cache_dir=folder / "tables", progress=status)
+            result = run_reconcile(design, measurements, settings, cache_dir=folder, progress=status)
     except MrvalveError as exc:
         _fail(exc)
     info = summary(result)
@@ -353,7 +367,7 @@ def reconcile(
     if plot:
         from .plots.reconcile import reconcile_plots
 
-        written += reconcile_plots(result, folder / "plots", folder / "tables")
+        written += reconcile_plots(result, folder / "plots", folder)
     if as_json:
         info["written"] = [str(p) for p in written]
         json.dump(info, sys.stdout, allow_nan=False)

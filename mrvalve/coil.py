@@ -1,16 +1,16 @@
 """Magnet wire, winding fill and coil resistance (no geometry here).
 
 SI units: diameters and lengths in m, areas in m^2, resistivity in ohm*m.  The wire
-tables (AWG and IEC 60317 metric, DATA.md section 3) live in mrvalve/data/wires_*.csv.
+tables (AWG and IEC 60317 metric, docs/data_sources.md §3) live in mrvalve/data/wires_*.csv.
 
 Fill convention used throughout: a winding of N turns of insulated outer diameter d_o
 fits in a window of area A when N * d_o**2 <= fill * A.  So fill = 1 is ideal square
 (layer-on-layer) packing of the insulated wire, ideal orthocyclic (hexagonal) packing
 is 2/sqrt(3) = 1.155, and practical windings are lower because of the bobbin, layer
 insulation, lead exits and imperfect layers.  The copper fraction of the window is
-fill * (pi/4) * (d_bare/d_o)**2 (``copper_fraction``); DATA.md's practical net copper
-fills of 70-75 % (orthocyclic) and 45-50 % (wild) correspond, for 0.25 mm grade-1 wire
-(d_bare/d_o = 0.89), to fill = 1.13-1.16 (at the ideal limit) and 0.72-0.80 [CALC].
+fill * (pi/4) * (d_bare/d_o)**2 (``copper_fraction``); the practical net copper fills of
+docs/data_sources.md §3, 70-75 % (orthocyclic) and 45-50 % (wild), correspond, for 0.25 mm
+grade-1 wire (d_bare/d_o = 0.89), to fill = 1.13-1.16 (at the ideal limit) and 0.72-0.80 [CALC].
 """
 
 from __future__ import annotations
@@ -22,10 +22,10 @@ from importlib import resources
 from typing import Any
 
 COPPER_RHO20: float = 1.7241e-8
-"""Resistivity of annealed copper at 20 C in ohm*m (IEC 60028, 100 % IACS; DATA.md 3)."""
+"""Resistivity of annealed copper at 20 C in ohm*m (IEC 60028, 100 % IACS; docs/data_sources.md §3)."""
 
 COPPER_ALPHA20: float = 0.00393
-"""Temperature coefficient of copper resistance at 20 C in 1/K (IEC 60028; DATA.md 3)."""
+"""Temperature coefficient of copper resistance at 20 C in 1/K (IEC 60028; docs/data_sources.md §3)."""
 
 ORTHOCYCLIC_IDEAL_FILL: float = 2.0 / math.sqrt(3.0)
 """Fill (in the N * d_o**2 <= fill * A convention) of ideal hexagonal packing."""
@@ -36,7 +36,17 @@ _METRIC_MATCH_RTOL = 0.01
 
 
 def copper_resistivity(temperature_c: float) -> float:
-    """Copper resistivity in ohm*m at ``temperature_c`` (deg C), linear in temperature."""
+    """Copper resistivity in ohm*m at ``temperature_c`` (deg C), linear in temperature.
+
+    rho(T) = rho20 * (1 + alpha20 * (T - 20)) with the annealed-copper (IEC 60028) pair
+    rho20 = 1.7241e-8 ohm*m and alpha20 = 0.00393 /K of docs/data_sources.md §3.  The
+    thesis used 1.68e-8 ohm*m at room temperature (text after thesis eq. 2.12).
+
+    >>> copper_resistivity(20.0)
+    1.7241e-08
+    >>> round(copper_resistivity(100.0) / copper_resistivity(20.0), 4)  # 1 + 0.00393 * 80
+    1.3144
+    """
     return COPPER_RHO20 * (1.0 + COPPER_ALPHA20 * (temperature_c - 20.0))
 
 
@@ -146,7 +156,14 @@ def wire_from_spec(spec: dict) -> Wire:
     from the neighbouring sizes and the label says so); ``insulation``: "grade1"
     (default) or "grade2"; optional ``outer_diameter_mm`` overrides the outer diameter.
     The outer diameter is the grade's maximum where the table has one, else nominal.
-    Errors are ValueErrors that start with the offending key.
+    Errors are ValueErrors that start with the offending key.  The tables and their
+    sources: docs/data_sources.md §3.  Returns a `Wire` with diameters in m.
+
+    >>> wire_from_spec({"awg": 30}).label
+    'AWG 30 grade 1'
+    >>> wire = wire_from_spec({"diameter_mm": 0.4})
+    >>> round(wire.bare_diameter * 1e3, 3), round(wire.outer_diameter * 1e3, 3)  # mm
+    (0.4, 0.439)
     """
     if not isinstance(spec, dict):
         raise ValueError(f"expected a mapping of wire properties (got {type(spec).__name__})")
@@ -173,7 +190,17 @@ def wire_from_spec(spec: dict) -> Wire:
 def resistance(
     turns: int, mean_turn_length: float, wire: Wire, temperature_c: float = 20.0
 ) -> float:
-    """Winding resistance in ohm: rho_Cu(T) * turns * mean_turn_length / copper_area."""
+    """Winding resistance in ohm: rho_Cu(T) * turns * mean_turn_length / copper_area.
+
+    Pouillet's law R = rho * l / A_w (thesis eq. 2.12) with wire length l = turns *
+    mean_turn_length.  ``turns`` >= 0; ``mean_turn_length`` in m (2 pi times the mean
+    winding radius); ``wire`` gives the bare copper area A_w (m^2); ``temperature_c`` in
+    deg C sets rho through `copper_resistivity`.
+
+    >>> wire = wire_from_spec({"diameter_mm": 0.2})
+    >>> round(resistance(200, 2 * math.pi * 0.015, wire), 4)  # 200 turns at r_m = 15 mm
+    10.3446
+    """
     if turns < 0:
         raise ValueError(f"turns must be >= 0 (got {turns})")
     if mean_turn_length < 0.0:
@@ -187,7 +214,16 @@ def _check_fill(fill: float) -> None:
 
 
 def turns_that_fit(area: float, wire: Wire, fill: float) -> int:
-    """Largest N with N * outer_diameter**2 <= fill * area (area in m^2; see module doc)."""
+    """Largest N with N * outer_diameter**2 <= fill * area (area in m^2; see module doc).
+
+    ``area`` is the winding window (m^2, >= 0), ``fill`` > 0 the packing factor of the
+    module docstring (1 = ideal square packing, ``ORTHOCYCLIC_IDEAL_FILL`` = 1.155 ideal
+    hexagonal; docs/data_sources.md §3).  Returns the turn count N (int).
+
+    >>> wire = wire_from_spec({"diameter_mm": 0.2})  # grade 1: outer 0.226 mm
+    >>> turns_that_fit(1e-4, wire, 1.0), turns_that_fit(1e-4, wire, ORTHOCYCLIC_IDEAL_FILL)
+    (1957, 2260)
+    """
     _check_fill(fill)
     if area < 0.0:
         raise ValueError(f"winding area must be >= 0 (got {area} m^2)")
@@ -196,7 +232,15 @@ def turns_that_fit(area: float, wire: Wire, fill: float) -> int:
 
 
 def winding_area_needed(turns: int, wire: Wire, fill: float) -> float:
-    """Window area in m^2 that holds ``turns`` at the given fill (see module doc)."""
+    """Window area in m^2 that holds ``turns`` at the given fill (see module doc).
+
+    A = turns * outer_diameter**2 / fill, the inverse of `turns_that_fit`; ``turns`` >= 0,
+    ``fill`` > 0.
+
+    >>> wire = wire_from_spec({"diameter_mm": 0.2})  # outer 0.226 mm
+    >>> round(winding_area_needed(200, wire, 1.0) * 1e6, 4)  # mm^2
+    10.2152
+    """
     _check_fill(fill)
     if turns < 0:
         raise ValueError(f"turns must be >= 0 (got {turns})")
@@ -204,5 +248,13 @@ def winding_area_needed(turns: int, wire: Wire, fill: float) -> float:
 
 
 def copper_fraction(fill: float, wire: Wire) -> float:
-    """Copper area / window area for a winding at ``fill``: fill * (pi/4) * (d_bare/d_o)^2."""
+    """Copper area / window area for a winding at ``fill``: fill * (pi/4) * (d_bare/d_o)^2.
+
+    Dimensionless.  Compare with the practical net copper fills of docs/data_sources.md §3
+    (70-75 % orthocyclic, 45-50 % wild).
+
+    >>> wire = wire_from_spec({"diameter_mm": 0.25})  # grade 1: outer 0.281 mm
+    >>> round(copper_fraction(ORTHOCYCLIC_IDEAL_FILL, wire), 2)  # ideal hexagonal packing
+    0.72
+    """
     return fill * math.pi / 4.0 * (wire.bare_diameter / wire.outer_diameter) ** 2

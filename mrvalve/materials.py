@@ -6,8 +6,9 @@ in J/m^3, conductivity in S/m.
 Nonlinear curves
 ----------------
 B(H) is a monotone piecewise-cubic Hermite curve through the given points, with the
-interior slopes of scipy's ``PchipInterpolator`` (Fritsch-Carlson/Butland).  Two end
-slopes are set by rule rather than by PCHIP's one-sided formula:
+interior slopes of scipy's ``PchipInterpolator`` (Fritsch-Carlson/Butland), computed by
+`mrvalve.hermite`, which equals scipy bit for bit without importing scipy.interpolate.  Two
+end slopes are set by rule rather than by PCHIP's one-sided formula:
 
 * at H = 0 the slope is at least half the secant slope of the first segment (PCHIP's
   formula can return 0 there, e.g. for the annealed ingot-iron curve, which would make
@@ -36,8 +37,8 @@ from typing import Any
 import numpy as np
 import yaml
 from numpy.typing import ArrayLike
-from scipy.interpolate import CubicHermiteSpline, PchipInterpolator
 
+from .hermite import HermiteCurve, pchip_slopes
 from .units import MU0
 
 KINDS: tuple[str, ...] = ("steel", "fluid", "nonmagnetic", "air")
@@ -58,7 +59,7 @@ _SPEC_KEYS = ("like", "kind", "conductivity", "source", *_MAGNETIC_KEYS, *_FLUID
 class _CurveTable:
     """Precomputed data of one nonlinear curve (arrays are read-only)."""
 
-    spline: CubicHermiteSpline  # B(H) on [0, h_last]
+    spline: HermiteCurve  # B(H) on [0, h_last]
     h_last: float  # A/m
     b_last: float  # T
     b2: np.ndarray  # knots in T^2, b2[0] = 0
@@ -126,7 +127,17 @@ class Material:
         return self._table.b2.copy(), self._table.nu.copy()
 
     def b_of_h(self, h: ArrayLike) -> np.ndarray:
-        """B [T] from H [A/m] on the PCHIP curve (odd in H; slope mu0 past the last point)."""
+        """B [T] from H [A/m] on the PCHIP curve (odd in H; slope mu0 past the last point).
+
+        ``h`` may have any shape; the result has the same shape.  A linear material gives
+        B = mu0 mu_r H (thesis eqs. 2.15-2.16).  The curve passes through the tabulated
+        points; where they come from, and how the curve is drawn between and beyond them,
+        is in docs/data_sources.md §1b.
+
+        >>> steel = load_library()["steel_1018"]
+        >>> [round(float(b), 3) for b in steel.b_of_h([795.8, -795.8, 418300.0])]
+        [0.925, -0.925, 2.556]
+        """
         h = np.asarray(h, dtype=float)
         if self._table is None:
             return np.asarray(MU0 * self.mu_r * h)
@@ -137,7 +148,14 @@ class Material:
         return np.asarray(np.sign(h) * b)
 
     def h_of_b(self, b: ArrayLike) -> np.ndarray:
-        """H [A/m] from B [T] as used by the solver: h = nu(b^2) * b (odd in B)."""
+        """H [A/m] from B [T] as used by the solver: h = nu(b^2) * b (odd in B).
+
+        ``b`` may have any shape.  This inverts the solver's piecewise-linear nu(b2) table,
+        so it matches `b_of_h` at the table knots (and closely in between).
+
+        >>> round(float(load_library()["steel_1018"].h_of_b(0.925)), 3)  # a tabulated point
+        795.8
+        """
         b = np.asarray(b, dtype=float)
         nu, _ = self.reluctivity(b * b)
         return np.asarray(nu * b)
@@ -147,6 +165,13 @@ class Material:
 
         nu is piecewise linear in b2 between table knots; the derivative is the slope
         of the segment containing b2 (the right-hand one at a knot), 0 past the last knot.
+        A linear material gives nu = 1/(mu0 mu_r) and a zero derivative.  The table is
+        built from the B-H curve of `b_of_h` (module docstring); ``b2`` may have any shape.
+
+        >>> core = Material("core", "steel", 0.0, "example", mu_r=1000.0)
+        >>> nu, dnu = core.reluctivity(1.0)
+        >>> round(float(nu), 4), float(dnu)  # 1/(mu0 * 1000) m/H
+        (795.7747, 0.0)
         """
         b2 = np.asarray(b2, dtype=float)
         if self._table is None:
@@ -159,7 +184,13 @@ class Material:
     def energy_density(self, b2: ArrayLike) -> np.ndarray:
         """Stored energy density [J/m^3], integral_0^B H dB = 0.5 integral_0^b2 nu dt.
 
-        Exact integral of the piecewise-linear nu(b2) of ``reluctivity``.
+        Exact integral of the piecewise-linear nu(b2) of ``reluctivity``, so its
+        derivative with respect to b2 is nu/2.  ``b2`` = |B|^2 in T^2 (any shape; negative
+        values count as 0).  For a linear material it is B^2/(2 mu0 mu_r).
+
+        >>> core = Material("core", "steel", 0.0, "example", mu_r=1000.0)
+        >>> round(float(core.energy_density(1.0)), 4)  # 1 T: 1/(2 mu0 * 1000) J/m^3
+        397.8874
         """
         b2 = np.asarray(b2, dtype=float)
         if self._table is None:
@@ -170,7 +201,14 @@ class Material:
         return np.asarray(t.energy[k] + 0.5 * dx * (t.nu[k] + 0.5 * t.slope[k] * dx))
 
     def mu_r_secant(self, b: ArrayLike) -> np.ndarray:
-        """Secant relative permeability B/(mu0 H) at flux density b [T]."""
+        """Secant relative permeability B/(mu0 H) at flux density b [T] (any shape).
+
+        mu_r = mu/mu0 with mu = B/H (thesis eqs. 2.15-2.16), from the solver's table; the
+        mu_r values of docs/data_sources.md §1a are of this kind.
+
+        >>> round(float(load_library()["steel_1018"].mu_r_secant(0.925)))  # 0.925 T at 795.8 A/m
+        925
+        """
         b = np.asarray(b, dtype=float)
         nu, _ = self.reluctivity(b * b)
         return np.asarray(1.0 / (MU0 * nu))
@@ -181,6 +219,11 @@ class Material:
         Slope of the smooth PCHIP curve at H = h_of_b(b) (1 past the last point).  The
         solver's piecewise-linear table has the same slope only to within a few percent
         (its derivative is piecewise), so Jacobians should use ``reluctivity`` instead.
+        This is the mu_r to use in the eddy-current time constants of docs/data_sources.md §5b.
+
+        >>> steel = load_library()["steel_1018"]
+        >>> float(steel.mu_r_differential(3.0))  # above the last point: slope mu0
+        1.0
         """
         b = np.asarray(b, dtype=float)
         if self._table is None:
@@ -258,12 +301,12 @@ def _bh_pair(p: Any, i: int) -> tuple[float, float]:
     return h, b
 
 
-def _hermite_curve(h: np.ndarray, b: np.ndarray) -> CubicHermiteSpline:
+def _hermite_curve(h: np.ndarray, b: np.ndarray) -> HermiteCurve:
     """Monotone cubic B(H): PCHIP interior slopes, end slopes as in the module docstring."""
-    d = PchipInterpolator(h, b).derivative()(h)
+    d = pchip_slopes(h, b)
     d[0] = max(d[0], 0.5 * b[1] / h[1])
     d[-1] = MU0
-    return CubicHermiteSpline(h, b, d)
+    return HermiteCurve.through(h, b, d)
 
 
 def _build_table(points: tuple[tuple[float, float], ...]) -> _CurveTable:
@@ -298,13 +341,27 @@ def carlson_b_of_h(h: ArrayLike, phi: float) -> np.ndarray:
     """Carlson's empirical MR-fluid B(H) (thesis eq. 2.4), B in T from H in A/m.
 
     B = 1.91 phi^1.133 (1 - exp(-10.97 mu0 H)) + mu0 H, phi = iron volume fraction.
+    ``h`` may have any shape (the formula is meant for H >= 0); ``phi`` is not checked
+    here (`carlson_bh_points` checks it).  Source status and check values of the fit:
+    docs/data_sources.md §2b.
+
+    >>> [round(float(b), 3) for b in carlson_b_of_h([0.0, 1e5, 5e5], 0.32)]  # MRF-132DG
+    [0.0, 0.519, 1.153]
     """
     h = np.asarray(h, dtype=float)
     return 1.91 * phi**1.133 * (1.0 - np.exp(-10.97 * MU0 * h)) + MU0 * h
 
 
 def carlson_bh_points(phi: float) -> tuple[tuple[float, float], ...]:
-    """(H [A/m], B [T]) samples of Carlson's B(H): (0, 0) and 200 log-spaced H up to 2 MA/m."""
+    """(H [A/m], B [T]) samples of Carlson's B(H): (0, 0) and 200 log-spaced H up to 2 MA/m.
+
+    The B-H points of the library's fluids (``carlson: {phi: ...}``), from
+    `carlson_b_of_h` (thesis eq. 2.4) at H = 0 and 10 A/m ... 2 MA/m; ``phi`` in (0, 1).
+
+    >>> points = carlson_bh_points(0.32)
+    >>> len(points), points[0], points[-1][0]
+    (201, (0.0, 0.0), 2000000.0)
+    """
     phi = _number(phi, "carlson.phi")
     if not 0.0 < phi < 1.0:
         raise ValueError(f"carlson.phi: iron volume fraction must be in (0, 1) (got {phi})")
@@ -421,7 +478,7 @@ def load_library() -> dict[str, Material]:
 def _parsed_library() -> dict[str, Material]:
     """The library parsed once per process (materials are frozen; callers get copies of the mapping)."""
     text = (resources.files("mrvalve") / "data" / "materials.yaml").read_text("utf-8")
-    entries = yaml.safe_load(text)["materials"]
+    entries = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))["materials"]  # libyaml if there
     library: dict[str, Material] = {}
     for name, spec in entries.items():
         try:

@@ -26,7 +26,8 @@ def point_solver(design: Design, backend: str = "fd"):
         install = find_femm()  # fails here, before any work, when no FEMM is found
 
         def femm_point(currents, previous=None):
-            return solve_femm(design, list(currents), install=install)
+            amps = tuple(float(i) for i in currents)
+            return solve_femm(design.geometry, design.materials, amps, grid=design.settings.grid, install=install)
 
         return femm_point
     return prepare(design.geometry, design.materials, design.settings).solve

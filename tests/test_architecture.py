@@ -2,7 +2,7 @@
 reconcile stay apart, and the command line starts without the heavy libraries.
 
 Layers, lowest first (a module may import its own layer and those below it):
-units/errors/risetime/version → materials, coil, geometry → magnetics → design → io → tables, solve
+units/errors/risetime/version/hermite → materials, coil, geometry → magnetics → design → io → tables, solve
 → hydraulics → evaluation → studies | reconcile → plots → cli.
 """
 
@@ -18,7 +18,7 @@ import shipped
 
 PACKAGE = shipped.ROOT / "mrvalve"
 LAYERS = {
-    "units": 0, "errors": 0, "risetime": 0, "version": 0,
+    "units": 0, "errors": 0, "risetime": 0, "version": 0, "hermite": 0,
     "materials": 1, "coil": 1, "geometry": 1,
     "magnetics": 2,
     "design": 3,
@@ -131,3 +131,12 @@ def test_the_command_line_starts_without_heavy_libraries():
             "if m in sys.modules))")
     loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert loaded == []
+
+
+def test_the_public_api_names_exist():
+    """Every name in `mrvalve.__all__` loads from the module the package says defines it."""
+    import mrvalve
+
+    assert sorted(mrvalve.__all__) == sorted(["__version__", *mrvalve._WHERE])
+    for name in mrvalve.__all__:
+        assert getattr(mrvalve, name) is not None, name

@@ -151,6 +151,6 @@ def test_fill_functions_consistent():
 def test_fill_convention_limits():
     assert pytest.approx(2 / math.sqrt(3), rel=1e-12) == ORTHOCYCLIC_IDEAL_FILL
     w = wire_from_spec({"diameter_mm": 0.25})
-    # DATA.md 3: ideal hexagonal packing of 0.25 mm grade-1 wire gives ~72 % copper
+    # docs/data_sources.md §3: ideal hexagonal packing of 0.25 mm grade-1 wire gives ~72 % copper
     assert copper_fraction(ORTHOCYCLIC_IDEAL_FILL, w) == pytest.approx(0.72, abs=0.01)
     assert copper_fraction(1.0, w) == pytest.approx(math.pi / 4 * (0.25 / 0.281) ** 2)

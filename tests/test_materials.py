@@ -22,7 +22,7 @@ LIBRARY = load_library()
 NONLINEAR = [k for k, m in LIBRARY.items() if not m.is_linear]
 STEELS = [k for k, m in LIBRARY.items() if m.kind == "steel"]
 
-# DATA.md section 2b, [CALC] table of Carlson's fits: H in kA/m, then B in T for phi 0.22/0.32/0.40
+# docs/data_sources.md §2b, [CALC] table of Carlson's fits: H in kA/m, then B in T for phi 0.22/0.32/0.40
 CARLSON_TABLE = [
     (0, 0.000, 0.000, 0.000),
     (20, 0.108, 0.152, 0.188),
@@ -281,7 +281,7 @@ def test_library_values():
     assert "proxy" in lib["mrhccs4_b"].source.lower()
     assert all(lib[k].is_magnetic for k in STEELS)
     assert not lib["mrf_132dg"].is_magnetic
-    # DATA.md 1a: secant mu_r at the first tabulated point of 1010 is 2119
+    # docs/data_sources.md §1a: secant mu_r at the first tabulated point of 1010 is 2119
     h1, b1 = lib["steel_1010"].bh_points[1]
     assert b1 / (MU0 * h1) == pytest.approx(2119, rel=1e-3)
 

@@ -1,13 +1,13 @@
 # Built-in material library of mrvalve.
 #
 # Units: conductivity in S/m; bh pairs are [H in A/m, B in T]; viscosity in Pa*s,
-# density in kg/m^3.  Every entry cites its DATA.md tag and origin:
-#   [FEMM]     cenit/FEMM bin/matlib.dat, points thinned (DATA.md section 1b)
-#   [Modelica] Modelica FluxTubes soft-magnetic fit, inverted (DATA.md section 1c)
-#   [MatWeb]   ASM/MatWeb handbook values (DATA.md section 1a)
-#   [Kubik23]  Kubik et al. 2023 via Forum29/MR-Fluid-Quantitative-Research (section 2a)
+# density in kg/m^3.  Every entry cites its source tag (docs/data_sources.md §0) and origin:
+#   [FEMM]     cenit/FEMM bin/matlib.dat, points thinned (docs/data_sources.md §1b)
+#   [Modelica] Modelica FluxTubes soft-magnetic fit, inverted (docs/data_sources.md §1c)
+#   [MatWeb]   ASM/MatWeb handbook values (docs/data_sources.md §1a)
+#   [Kubik23]  Kubik et al. 2023 via Forum29/MR-Fluid-Quantitative-Research (docs/data_sources.md §2a)
 #   [MEM]      not checked against a source: verify before relying on it.
-# Steel conductivities are the handbook values DATA.md prefers over FEMM's generic
+# Steel conductivities are the handbook values docs/data_sources.md §1a prefers over FEMM's generic
 # 5.8 MS/m placeholder for 10xx steels.
 # Numbers with exponents are written with a signed exponent (6.99e+6): YAML 1.1, as
 # read by PyYAML, treats 6.99e6 as a string (mrvalve would still accept it).
@@ -19,7 +19,7 @@ materials:
   steel_1010:
     kind: steel
     conductivity: 6.99e+6
-    source: "B-H: FEMM matlib.dat '1010 Steel' via DATA.md 1b [FEMM]. Conductivity: handbook rho = 1.43e-7 ohm*m [MatWeb] via DATA.md 1a, preferred over FEMM's 5.8 MS/m."
+    source: "B-H: FEMM matlib.dat '1010 Steel' via docs/data_sources.md §1b [FEMM]. Conductivity: handbook rho = 1.43e-7 ohm*m [MatWeb] via docs/data_sources.md §1a, preferred over FEMM's 5.8 MS/m."
     bh:
       - [0, 0.000]
       - [79.58, 0.212]
@@ -44,7 +44,7 @@ materials:
   steel_1018:
     kind: steel
     conductivity: 6.29e+6
-    source: "B-H: FEMM matlib.dat '1018 Steel' (complete curve) via DATA.md 1b [FEMM]. Conductivity: handbook rho = 1.59e-7 ohm*m, annealed, 0 C [MatWeb] via DATA.md 1a, preferred over FEMM's 5.8 MS/m."
+    source: "B-H: FEMM matlib.dat '1018 Steel' (complete curve) via docs/data_sources.md §1b [FEMM]. Conductivity: handbook rho = 1.59e-7 ohm*m, annealed, 0 C [MatWeb] via docs/data_sources.md §1a, preferred over FEMM's 5.8 MS/m."
     bh:
       - [0, 0.000]
       - [238.7, 0.250]
@@ -63,7 +63,7 @@ materials:
   steel_1020:
     kind: steel
     conductivity: 6.3e+6
-    source: "B-H: FEMM matlib.dat '1020 Steel' via DATA.md 1b [FEMM]. Conductivity: assumed equal to 1018 [MEM] per DATA.md 1a (FEMM gives its generic 5.8 MS/m)."
+    source: "B-H: FEMM matlib.dat '1020 Steel' via docs/data_sources.md §1b [FEMM]. Conductivity: assumed equal to 1018 [MEM] per docs/data_sources.md §1a (FEMM gives its generic 5.8 MS/m)."
     bh:
       - [0, 0.000]
       - [79.58, 0.166]
@@ -88,13 +88,13 @@ materials:
   en3a:
     kind: steel
     conductivity: 6.29e+6
-    source: "EN3A (080M15, C ~ 0.15 %): alias of steel_1018, the primary EN3A proxy in DATA.md 1a (FEMM '1018 Steel' [FEMM], conductivity [MatWeb]). Alternative proxy: steel_1020. EN3A is not free-cutting; for EN1A use en1a."
+    source: "EN3A (080M15, C ~ 0.15 %): alias of steel_1018, the primary EN3A proxy in docs/data_sources.md §1a (FEMM '1018 Steel' [FEMM], conductivity [MatWeb]). Alternative proxy: steel_1020. EN3A is not free-cutting; for EN1A use en1a."
     like: steel_1018
 
   en24:
     kind: steel
     conductivity: 4.03e+6
-    source: "EN24 (817M40 ~ AISI 4340), annealed: B-H of FEMM matlib.dat 'Carbon steel forgings, annealed' (Metals Handbook DC curve) via DATA.md 1b [FEMM]. Conductivity: rho = 2.48e-7 ohm*m at 20 C for 4340 [MatWeb] via DATA.md 1a. Hardened EN24T is worse: see steel_castings."
+    source: "EN24 (817M40 ~ AISI 4340), annealed: B-H of FEMM matlib.dat 'Carbon steel forgings, annealed' (Metals Handbook DC curve) via docs/data_sources.md §1b [FEMM]. Conductivity: rho = 2.48e-7 ohm*m at 20 C for 4340 [MatWeb] via docs/data_sources.md §1a. Hardened EN24T is worse: see steel_castings."
     bh:
       - [0, 0.000]
       - [260.6, 0.228]
@@ -117,7 +117,7 @@ materials:
   steel_castings:
     kind: steel
     conductivity: 6.206e+6
-    source: "FEMM matlib.dat 'Steel castings, as cast' via DATA.md 1b [FEMM], the pessimistic EN24T stand-in; conductivity is FEMM's 6.206 MS/m (no handbook value in DATA.md)."
+    source: "FEMM matlib.dat 'Steel castings, as cast' via docs/data_sources.md §1b [FEMM], the pessimistic EN24T stand-in; conductivity is FEMM's 6.206 MS/m (no handbook value in docs/data_sources.md §1a)."
     bh:
       - [0, 0.000]
       - [225.4, 0.222]
@@ -139,7 +139,7 @@ materials:
   pure_iron:
     kind: steel
     conductivity: 10.44e+6
-    source: "FEMM matlib.dat 'Pure Iron' via DATA.md 1b [FEMM] (high-purity ideal); conductivity is FEMM's 10.44 MS/m (DATA.md 1a has no handbook value for pure iron)."
+    source: "FEMM matlib.dat 'Pure Iron' via docs/data_sources.md §1b [FEMM] (high-purity ideal); conductivity is FEMM's 10.44 MS/m (docs/data_sources.md §1a has no handbook value for pure iron)."
     bh:
       - [0, 0.000]
       - [13.9, 0.227]
@@ -160,7 +160,7 @@ materials:
   armco:
     kind: steel
     conductivity: 10.15e+6
-    source: "ARMCO-type iron: FEMM matlib.dat 'Ingot iron, annealed' (Metals Handbook) via DATA.md 1b [FEMM]; conductivity is FEMM's 10.15 MS/m (DATA.md 1a quotes ARMCO ~ 9.5-10 MS/m [MEM])."
+    source: "ARMCO-type iron: FEMM matlib.dat 'Ingot iron, annealed' (Metals Handbook) via docs/data_sources.md §1b [FEMM]; conductivity is FEMM's 10.15 MS/m (docs/data_sources.md §1a quotes ARMCO ~ 9.5-10 MS/m [MEM])."
     bh:
       - [0, 0.000]
       - [49.52, 0.073]
@@ -181,7 +181,7 @@ materials:
   en1a:
     kind: steel
     conductivity: 5.8e+6
-    source: "EN1A (230M07, free-cutting, ~ AISI 1215): Modelica FluxTubes 'Steel_9SMnPb28' mu_r(B) fit inverted to points, DATA.md 1c [Modelica]; points above ~1.9 T are extrapolation. Conductivity: FEMM's generic low-carbon 5.8 MS/m [MEM], no handbook value in DATA.md."
+    source: "EN1A (230M07, free-cutting, ~ AISI 1215): Modelica FluxTubes 'Steel_9SMnPb28' mu_r(B) fit inverted to points, docs/data_sources.md §1c [Modelica]; points above ~1.9 T are extrapolation. Conductivity: FEMM's generic low-carbon 5.8 MS/m [MEM], no handbook value in docs/data_sources.md §1a."
     bh:
       - [398, 0.2]
       - [795, 0.4]
@@ -198,7 +198,7 @@ materials:
   mrf_132dg:
     kind: fluid
     conductivity: 0.0
-    source: "LORD MRF-132DG, phi = 0.32 [Kubik23] via DATA.md 2a. B(H): Carlson's empirical fit (thesis eq. 2.4), DATA.md 2b [MEM form]. Conductivity 0: insulated particles in an oil carrier [MEM]. carrier_constant C = 1.0 (hydrocarbon carrier) for Carlson's yield-stress fit, DATA.md 2b. Plastic viscosity 0.112 Pa*s at 40 C (LORD datasheet [MEM]; Kubik22 measured 0.114); density 3050 kg/m^3 = middle of 2.95-3.15 g/cm^3 [MEM], DATA.md 2a."
+    source: "LORD MRF-132DG, phi = 0.32 [Kubik23] via docs/data_sources.md §2a. B(H): Carlson's empirical fit (thesis eq. 2.4), docs/data_sources.md §2b [MEM form]. Conductivity 0: insulated particles in an oil carrier [MEM]. carrier_constant C = 1.0 (hydrocarbon carrier) for Carlson's yield-stress fit, docs/data_sources.md §2b. Plastic viscosity 0.112 Pa*s at 40 C (LORD datasheet [MEM]; Kubik22 measured 0.114); density 3050 kg/m^3 = middle of 2.95-3.15 g/cm^3 [MEM], docs/data_sources.md §2a."
     carlson: {phi: 0.32}
     viscosity_pa_s: 0.112
     density_kg_m3: 3050
@@ -207,7 +207,7 @@ materials:
   mrf_122eg:
     kind: fluid
     conductivity: 0.0
-    source: "LORD MRF-122EG, phi = 0.22 [Kubik23] via DATA.md 2a. B(H): Carlson's empirical fit (thesis eq. 2.4), DATA.md 2b [MEM form]. Conductivity 0: insulated particles in an oil carrier [MEM]. carrier_constant C = 1.0 (hydrocarbon carrier) for Carlson's yield-stress fit, DATA.md 2b. Plastic viscosity 0.042 Pa*s at 40 C [MEM]; density 2380 kg/m^3 = middle of 2.28-2.48 g/cm^3 [MEM], DATA.md 2a."
+    source: "LORD MRF-122EG, phi = 0.22 [Kubik23] via docs/data_sources.md §2a. B(H): Carlson's empirical fit (thesis eq. 2.4), docs/data_sources.md §2b [MEM form]. Conductivity 0: insulated particles in an oil carrier [MEM]. carrier_constant C = 1.0 (hydrocarbon carrier) for Carlson's yield-stress fit, docs/data_sources.md §2b. Plastic viscosity 0.042 Pa*s at 40 C [MEM]; density 2380 kg/m^3 = middle of 2.28-2.48 g/cm^3 [MEM], docs/data_sources.md §2a."
     carlson: {phi: 0.22}
     viscosity_pa_s: 0.042
     density_kg_m3: 2380
@@ -216,7 +216,7 @@ materials:
   mrf_140cg:
     kind: fluid
     conductivity: 0.0
-    source: "LORD MRF-140CG, phi = 0.40 [Kubik23] via DATA.md 2a. B(H): Carlson's empirical fit (thesis eq. 2.4), DATA.md 2b [MEM form]. Conductivity 0: insulated particles in an oil carrier [MEM]. carrier_constant C = 1.0 (hydrocarbon carrier) for Carlson's yield-stress fit, DATA.md 2b. Plastic viscosity 0.280 Pa*s at 40 C [MEM]; density 3640 kg/m^3 = middle of 3.54-3.74 g/cm^3 [MEM], DATA.md 2a. The fit under-predicts this fluid's B and yield stress at low field by up to ~30 % (DATA.md 2c)."
+    source: "LORD MRF-140CG, phi = 0.40 [Kubik23] via docs/data_sources.md §2a. B(H): Carlson's empirical fit (thesis eq. 2.4), docs/data_sources.md §2b [MEM form]. Conductivity 0: insulated particles in an oil carrier [MEM]. carrier_constant C = 1.0 (hydrocarbon carrier) for Carlson's yield-stress fit, docs/data_sources.md §2b. Plastic viscosity 0.280 Pa*s at 40 C [MEM]; density 3640 kg/m^3 = middle of 3.54-3.74 g/cm^3 [MEM], docs/data_sources.md §2a. The fit under-predicts this fluid's B and yield stress at low field by up to ~30 % (docs/data_sources.md §2c)."
     carlson: {phi: 0.4}
     viscosity_pa_s: 0.28
     density_kg_m3: 3640
@@ -225,7 +225,7 @@ materials:
   mrhccs4_b:
     kind: fluid
     conductivity: 0.0
-    source: "Liquids Research MRHCCS4-B (the thesis fluid, 80 wt % active): no public data, so MRF-132DG is used as proxy (PHYSICS.md 3): phi = 0.32, viscosity and density of mrf_132dg. B(H): Carlson's empirical fit (thesis eq. 2.4), DATA.md 2b [MEM form]. Conductivity 0: insulated particles in an oil carrier [MEM]. carrier_constant C = 1.0 (hydrocarbon carrier) for Carlson's yield-stress fit, DATA.md 2b. The thesis scaled its yield curve to saturate at 40 kPa."
+    source: "Liquids Research MRHCCS4-B (the thesis fluid, 80 wt % active): no public data, so MRF-132DG is used as proxy (docs/thesis_numbers.md §4): phi = 0.32, viscosity and density of mrf_132dg. B(H): Carlson's empirical fit (thesis eq. 2.4), docs/data_sources.md §2b [MEM form]. Conductivity 0: insulated particles in an oil carrier [MEM]. carrier_constant C = 1.0 (hydrocarbon carrier) for Carlson's yield-stress fit, docs/data_sources.md §2b. The thesis scaled its yield curve to saturate at 40 kPa."
     carlson: {phi: 0.32}
     viscosity_pa_s: 0.112
     density_kg_m3: 3050
@@ -240,7 +240,7 @@ materials:
   copper:
     kind: nonmagnetic
     conductivity: 58.0e+6
-    source: "Annealed copper, mu_r = 1; conductivity 1/rho20 with rho20 = 1.7241e-8 ohm*m (IEC 60028, 100 % IACS), DATA.md 3 [MEM]."
+    source: "Annealed copper, mu_r = 1; conductivity 1/rho20 with rho20 = 1.7241e-8 ohm*m (IEC 60028, 100 % IACS), docs/data_sources.md §3 [MEM]."
     mu_r: 1.0
 
   stainless_304:

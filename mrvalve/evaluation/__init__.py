@@ -1,0 +1,1 @@
+"""The evaluator: a design and its lookup table → ΔP(Q), blocking, step responses, requirements and score."""

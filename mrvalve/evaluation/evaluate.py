@@ -15,9 +15,9 @@ from ..design import Design
 from ..errors import MrvalveError
 from ..hydraulics.annulus import Annulus, PressureDrop, field_saturation_flow
 from ..tables.table import Table
-from .gap import field_dp_along, gap_annulus, lagged_field_dp, model_options, pressure_drop_for
+from .gap import gap_annulus, lagged_field_dp, model_options, pressure_drop_for, step_field_dp, supply_step
 from .requirements import RequirementResult, check_requirements, score
-from .response import LEVELS, StepResponse, along, first_crossing, step_response, time_constant
+from .response import LEVELS, StepResponse, along, first_crossing, time_constant
 from .spec import CoilState, EvalSpec, eval_spec
 from .transient import eddy_current_model, transient_step_response
 
@@ -145,14 +145,9 @@ def _steps(design: Design, table: Table, spec: EvalSpec, annulus: Annulus, probe
     source = {c.name: c.source_resistance for c in coils}
     out = []
     for name, voltages in _drives(design):
-        sub = table.slice({c.name: 0.0 for c in coils if c.name not in voltages})
-        keep = sub.coil_names
-        resp = step_response(sub, voltages, resistance={n: resistance[n] for n in keep},
-                             source_resistance={n: source[n] for n in keep})
+        sub, resp = supply_step(design, table, voltages)
         gap_h = _active_field(sub, resp, probe)
-        field_dp = lagged_field_dp(spec, annulus, sub, probe, spec.hydraulics.response_flow, resp.t,
-                                   field_dp_along(sub, resp, spec, annulus, probe, spec.hydraulics.response_flow),
-                                   resp.currents[-1])
+        field_dp = step_field_dp(spec, annulus, sub, probe, spec.hydraulics.response_flow, resp)
         times = {"current": _times_of_driven(resp), "field": resp.times(gap_h), "pressure": resp.times(field_dp)}
         if name in resistance:
             final = float(resp.currents[-1, resp.coil_names.index(name)])

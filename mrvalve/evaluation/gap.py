@@ -18,7 +18,7 @@ from ..hydraulics.dynamics import pressure_build_up
 from ..magnetics.solution import ProbeResult
 from ..magnetics.transient import GapPressure
 from ..tables.table import Table
-from .response import StepResponse
+from .response import StepResponse, step_response
 from .spec import EvalSpec
 
 
@@ -95,6 +95,36 @@ def field_dp_along(table: Table, resp: StepResponse, spec: EvalSpec, annulus: An
         z, h = table.profile(probe, _clip(table, resp.currents[idx]))
         values[k] = pressure_drop_for(spec, annulus, flow, z, h).field[0]
     return np.interp(t, t[pick], values)
+
+
+def profile_field_dp(spec: EvalSpec, annulus: Annulus, flow: float, z, profiles) -> np.ndarray:
+    """Quasi-static field-induced ΔP (Pa) at `flow` (m³/s) of each |H| profile (rows of `profiles`, A/m, on z m)."""
+    return np.array([pressure_drop_for(spec, annulus, flow, z, h).field[0] for h in profiles])
+
+
+def supply_step(design: Design, table: Table, voltages: dict[str, float],
+                duration: float | None = None) -> tuple[Table, StepResponse]:
+    """(table sliced at 0 A for the idle coils, step response) after stepping the supplies (V) of `voltages`.
+
+    Coils not in `voltages` stay open-circuit (switch off, flyback diode
+    blocking), so they carry no current; the driven coils see their winding
+    and source resistances (Ω). `duration` (s): see `step_response`.
+    """
+    coils = design.geometry.coils
+    sub = table.slice({c.name: 0.0 for c in coils if c.name not in voltages})
+    keep = sub.coil_names
+    resp = step_response(sub, voltages, resistance={c.name: c.resistance for c in coils if c.name in keep},
+                         source_resistance={c.name: c.source_resistance for c in coils if c.name in keep},
+                         duration=duration)
+    return sub, resp
+
+
+def step_field_dp(spec: EvalSpec, annulus: Annulus, table: Table, probe: str, flow: float,
+                  resp: StepResponse) -> np.ndarray:
+    """The field-induced ΔP (Pa) a gauge sees at `flow` (m³/s) along `resp` (on `table`, as `supply_step` gives):
+    `field_dp_along` through `lagged_field_dp`, on `resp.t` (s)."""
+    quasi_static = field_dp_along(table, resp, spec, annulus, probe, flow)
+    return lagged_field_dp(spec, annulus, table, probe, flow, resp.t, quasi_static, resp.currents[-1])
 
 
 def has_gap_fluid(design: Design) -> bool:

@@ -6,9 +6,8 @@ from typing import Any
 
 import numpy as np
 
+from ..units import BAR
 from .evaluate import Evaluation
-
-BAR = 1e5
 
 
 def _ms(t: float) -> float | None:
@@ -52,11 +51,7 @@ def evaluation_summary(ev: Evaluation) -> dict[str, Any]:
                     "length_mm": ev.annulus.length * 1e3},
         "states": states,
         "responses": steps,
-        "requirements": [
-            {"kind": r.kind, "key": r.key, "description": r.description, "value": r.value, "bound": r.bound,
-             "unit": r.unit, "margin": r.margin, "passed": r.passed}
-            for r in ev.requirements
-        ],
+        "requirements": [r.row() for r in ev.requirements],
         "feasible": ev.feasible,
         "score": ev.score,
     }

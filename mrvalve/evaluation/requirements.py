@@ -15,8 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..design import Design
-
-BAR = 1e5
+from ..units import BAR
 
 
 @dataclass(frozen=True)
@@ -29,6 +28,11 @@ class RequirementResult:
     unit: str
     margin: float  # relative, > 0 when met
     passed: bool
+
+    def row(self) -> dict:
+        """The requirement as a plain dict (kind, key, description, value, bound, unit, margin, passed)."""
+        return {"kind": self.kind, "key": self.key, "description": self.description, "value": self.value,
+                "bound": self.bound, "unit": self.unit, "margin": self.margin, "passed": self.passed}
 
 
 def score(results: tuple[RequirementResult, ...]) -> float:

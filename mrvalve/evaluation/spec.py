@@ -41,12 +41,7 @@ import numpy as np
 from ..design import Design
 from ..hydraulics.rheology import Viscosity, YieldStress
 from ..io.yamlsource import Section, Source
-
-LPS = 1e-3  # m³/s per L/s
-BAR = 1e5  # Pa
-MS = 1e-3
-KAPM = 1e3
-MM = 1e-3
+from ..units import BAR, KAPM, LPS, MM, MS
 
 REQUIREMENT_KINDS = {
     "off_state_dp": ("flow_lps", "max_bar"),

@@ -23,7 +23,7 @@ Models (``pressure_drop``)
 ``"bingham"`` (Phillips, thesis eq. 2.5), with a constant plastic viscosity η:
     ΔP = 12ηQL/(g³w) + (1/g)·∫c·τy(H(z))dz.  ``c`` is a fixed number, ``"yang"`` (default;
     Yang et al. 2002, evaluated with the local τy: c = 2.07 + 12Qη/(12Qη + 0.4wg²τy)) or
-    ``"exact"``: the exact plane-Poiseuille Bingham gradient G(z) (DATA.md §4) is
+    ``"exact"``: the exact plane-Poiseuille Bingham gradient G(z) (docs/data_sources.md §4) is
     integrated along the profile, ΔP = ∫G dz + 12ηQ(L − span)/(g³w); the reported
     viscous part is 12ηQL/(g³w) and the field part the rest.
 ``"grobler"`` (thesis eq. 2.6):
@@ -63,7 +63,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import brentq
 
-from .rheology import THESIS_VISCOSITY, Viscosity, YieldStress, _finite, _positive
+from .rheology import THESIS_VISCOSITY, Viscosity, YieldStress, require_finite, require_positive
 
 MODELS: tuple[str, ...] = ("bingham", "grobler", "shear_thinning")
 C_MODES: tuple[str, ...] = ("yang", "exact")
@@ -88,7 +88,7 @@ def _flows(q: ArrayLike) -> np.ndarray:
 
 
 def _fixed_c(c: object) -> float:
-    value = _finite(c, "c")
+    value = require_finite(c, "c")
     if value <= 0.0:
         raise ValueError(f"c: must be positive (got {value})")
     return value
@@ -97,7 +97,7 @@ def _fixed_c(c: object) -> float:
 def _viscosity(viscosity: float | Viscosity) -> Viscosity:
     if isinstance(viscosity, Viscosity):
         return viscosity
-    return Viscosity.newtonian(_finite(viscosity, "viscosity"))
+    return Viscosity.newtonian(require_finite(viscosity, "viscosity"))
 
 
 def _plastic_viscosity(viscosity: float | Viscosity | None) -> float:
@@ -127,7 +127,7 @@ class Annulus:
 
     def __post_init__(self) -> None:
         for name in ("gap", "mean_radius", "length"):
-            value = _finite(getattr(self, name), name)
+            value = require_finite(getattr(self, name), name)
             if value <= 0.0:
                 raise ValueError(f"{name}: must be positive (got {value} m)")
             object.__setattr__(self, name, value)
@@ -166,7 +166,7 @@ class GroblerConstants:
 
     def __post_init__(self) -> None:
         for name in ("a", "p", "q", "c"):
-            value = _finite(getattr(self, name), name)
+            value = require_finite(getattr(self, name), name)
             if value <= 0.0:
                 raise ValueError(f"{name}: must be positive (got {value})")
             object.__setattr__(self, name, value)
@@ -205,14 +205,34 @@ class PressureDrop:
 
 
 def viscous_drop(q: ArrayLike, annulus: Annulus, viscosity_pa_s: float) -> np.ndarray:
-    """Newtonian plane-Poiseuille drop 12ηQL/(g³w) in Pa (Q in m³/s, η in Pa·s, L = annulus.length)."""
+    """Newtonian plane-Poiseuille pressure drop 12ηQL/(g³w), in Pa.
+
+    The viscous term of Phillips' equation (thesis eq. 2.5) over the whole gap length.
+
+    Parameters: ``q`` flow Q in m³/s (≥ 0, any shape); ``annulus`` gives g, w = 2π·r_m and
+    L = ``annulus.length`` in m; ``viscosity_pa_s`` the (plastic) viscosity η in Pa·s.
+    Returns an array of the shape of ``q``, in Pa.
+
+    >>> gap = Annulus(gap=1e-3, mean_radius=0.1 / (2 * math.pi), length=0.05)  # w = 0.1 m
+    >>> round(float(viscous_drop(1e-4, gap, 0.1)), 6)  # 12·0.1·1e-4·0.05/(1e-9·0.1)
+    60000.0
+    """
     q = _flows(q)
     g, w = annulus.gap, annulus.width
     return np.asarray(12.0 * viscosity_pa_s * q * annulus.length / (g**3 * w))
 
 
 def wall_shear_rate(q: ArrayLike, annulus: Annulus) -> np.ndarray:
-    """Newtonian wall shear rate γ̇ = 6Q/(wg²) in 1/s (the thesis' γ̇, eq. 21)."""
+    """Newtonian wall shear rate γ̇ = 6Q/(wg²) of plane-Poiseuille flow, in 1/s.
+
+    The shear rate the thesis uses in its viscosity law (thesis eq. 21).  ``q`` is the
+    flow in m³/s (≥ 0, any shape), g and w = 2π·r_m come from ``annulus`` (m).  Returns
+    an array of the shape of ``q``, in 1/s.
+
+    >>> gap = Annulus(gap=1e-3, mean_radius=0.1 / (2 * math.pi), length=0.05)  # w = 0.1 m
+    >>> round(float(wall_shear_rate(1e-4, gap)), 6)  # 6·1e-4/(0.1·1e-6)
+    6000.0
+    """
     q = _flows(q)
     return np.asarray(6.0 * q / (annulus.width * annulus.gap**2))
 
@@ -227,12 +247,23 @@ def bingham_gradient_exact(q: ArrayLike, tau_y: ArrayLike, annulus_gap: float, w
     taken in trigonometric form and G = G0/δ is written through the other two roots
     (Vieta), which keeps full precision from a → 0 (G → 2τy/g, no flow below it) to
     a → ∞ (G → Gn, the Newtonian limit).  τy = 0 gives G = Gn exactly.
+
+    Source: the exact parallel-plate Bingham solution of docs/data_sources.md §4 (used by
+    ``pressure_drop(..., c="exact")``).  Returns an array of the broadcast shape of ``q``
+    and ``tau_y``, in Pa/m.
+
+    >>> G = bingham_gradient_exact([0.0, 1e-4], 20e3, 1e-3, 0.1, 0.1)
+    >>> [round(float(x)) for x in G]  # at Q = 0 the static yield gradient 2τy/g
+    [40000000, 46222129]
+    >>> float(bingham_gradient_exact(1e-4, 0.0, 1e-3, 0.1, 0.1))  # τy = 0: 12ηQ/(wg³)
+    1200000.0
     """
     q = _flows(q)
     tau = np.asarray(tau_y, dtype=float)
     if np.any(tau < 0.0):
         raise ValueError("tau_y: must be >= 0")
-    g, w, eta = (_positive(v, name) for v, name in ((annulus_gap, "annulus_gap"), (width, "width"), (eta, "eta")))
+    g, w, eta = (require_positive(v, name)
+                 for v, name in ((annulus_gap, "annulus_gap"), (width, "width"), (eta, "eta")))
     g_newton = 12.0 * eta * q / (w * g**3)
     q_b, tau_b = np.broadcast_arrays(g_newton, tau)
     out = np.array(q_b, dtype=float)  # τy = 0: Newtonian
@@ -250,10 +281,22 @@ def bingham_gradient_exact(q: ArrayLike, tau_y: ArrayLike, annulus_gap: float, w
 
 
 def yang_coefficient(q: ArrayLike, tau_y: ArrayLike, annulus: Annulus, eta: float) -> np.ndarray:
-    """Yang et al.'s c = 2.07 + 12Qη/(12Qη + 0.4wg²τy) (dimensionless, broadcast over q and τy).
+    """Yang et al.'s yield coefficient c = 2.07 + 12Qη/(12Qη + 0.4wg²τy), dimensionless.
+
+    The closed-form c of Phillips' equation (thesis eq. 2.5) from Yang, Spencer, Carlson &
+    Sain (2002); see docs/data_sources.md §4 for the source and its accuracy against the
+    exact solution (within about ±2 % in ΔP).  ``q`` is the flow in m³/s (≥ 0), ``tau_y``
+    the yield stress in Pa, both broadcast; g and w from ``annulus`` (m); ``eta`` the
+    plastic viscosity in Pa·s.  Returns an array of the broadcast shape.
 
     c → 3.07 when the yield term is small and → 2.07 when it dominates (or at Q = 0).
     Where τy = 0 and Q = 0 (0/0) the limit of a vanishing yield term, 3.07, is returned.
+
+    >>> gap = Annulus(gap=1e-3, mean_radius=0.1 / (2 * math.pi), length=0.05)
+    >>> [round(float(c), 4) for c in yang_coefficient([0.0, 1e-4], 20e3, gap, 0.1)]
+    [2.07, 2.2004]
+    >>> float(yang_coefficient(1e-4, 0.0, gap, 0.1))
+    3.07
     """
     q = _flows(q)
     tau = np.asarray(tau_y, dtype=float)
@@ -270,7 +313,11 @@ def yang_coefficient(q: ArrayLike, tau_y: ArrayLike, annulus: Annulus, eta: floa
 
 
 def trapezoid_weights(z: ArrayLike) -> np.ndarray:
-    """Trapezoid-rule weights (m) for samples at increasing heights ``z`` (m)."""
+    """Trapezoid-rule weights (m) for samples at increasing heights ``z`` (m).
+
+    >>> trapezoid_weights([0.0, 1e-3, 3e-3]).tolist()
+    [0.0005, 0.0015, 0.001]
+    """
     z = np.asarray(z, dtype=float)
     if z.ndim != 1 or z.size < 2:
         raise ValueError("z: need a 1-D array of at least 2 heights")
@@ -310,7 +357,18 @@ def _profile(
 
 
 def yield_integral(z: ArrayLike, h: ArrayLike, yield_stress: YieldStress, weights: ArrayLike | None = None) -> float:
-    """∫τy(|H(z)|)dz in Pa·m (trapezoid rule over ``z`` unless ``weights`` are given)."""
+    """The yield integral ∫τy(|H(z)|)dz along the gap, in Pa·m.
+
+    ``z`` are sample heights in m (strictly increasing), ``h`` the field there in A/m
+    (signs are ignored), ``yield_stress`` the τy(H) curve (Pa).  The trapezoid rule over
+    ``z`` is used unless ``weights`` (m, one per sample) are given.  Divided by g and
+    multiplied by c it is the field term of Phillips' equation (thesis eq. 2.5) with
+    τy·L replaced by the integral along the profile.
+
+    >>> flat = YieldStress("table", table_h=(0.0, 1e6), table_tau=(20e3, 20e3))  # 20 kPa
+    >>> yield_integral([-0.02, 0.0, 0.02], [1e5, 1e5, 1e5], flat)  # 20 kPa × 40 mm
+    800.0
+    """
     h_abs, wts = _profile(z, h, weights)
     return float(np.dot(wts, yield_stress(h_abs)))
 
@@ -351,13 +409,24 @@ def pressure_drop(
     adds K·ρ·v²/2, v = Q/(wg), to the viscous part.  ``weights`` (m) replace the trapezoid
     rule over ``z``.  ``field_loss_flow`` (m³/s) divides the field part by 1 + Q/Q_c;
     ``offset`` (Pa) is added to the total.
+
+    Equations: Phillips (thesis eq. 2.5) with Yang's or the exact c (docs/data_sources.md
+    §4), Grobler (thesis eq. 2.6), the thesis' final model (eqs. 19–21); minor losses as in
+    `minor_loss`.  Returns a `PressureDrop` whose arrays have the shape of ``q``, in Pa.
+
+    >>> gap = Annulus(gap=1e-3, mean_radius=0.1 / (2 * math.pi), length=0.05)
+    >>> flat = YieldStress("table", table_h=(0.0, 1e6), table_tau=(20e3, 20e3))
+    >>> z, h = [-0.02, 0.0, 0.02], [1e5, 1e5, 1e5]  # 40 mm of the 50 mm gap in the field
+    >>> drop = pressure_drop("bingham", 1e-4, gap, z, h, flat, 0.1, c=2.0)
+    >>> round(float(drop.viscous)), round(float(drop.field))  # 12ηQL/(g³w), c/g·∫τy dz
+    (60000, 1600000)
     """
     if model not in MODELS:
         raise ValueError(f"model: must be one of {', '.join(MODELS)} (got {model!r})")
     flows = _flows(q)
     h_abs, wts = _profile(z, h, weights, annulus)
     tau = yield_stress(h_abs)  # Pa at each sample
-    scale_C = _finite(scale_C, "scale_C")
+    scale_C = require_finite(scale_C, "scale_C")
     if model != "shear_thinning" and scale_C != 1.0:
         raise ValueError(f"scale_C: only the shear_thinning model has a fitted scale C (got {scale_C} for {model})")
     if scale_C <= 0.0:
@@ -385,8 +454,8 @@ def pressure_drop(
         field = np.full(flows.shape, c_value / g * float(np.dot(wts, tau)))
 
     viscous = viscous + minor_loss(flows, annulus, minor_k, density)
-    field = field / (1.0 + flows / _positive(field_loss_flow, "field_loss_flow")) if field_loss_flow else field
-    offset = _finite(offset, "offset")
+    field = field / (1.0 + flows / require_positive(field_loss_flow, "field_loss_flow")) if field_loss_flow else field
+    offset = require_finite(offset, "offset")
     return PressureDrop(total=np.asarray(viscous + field + offset), viscous=np.asarray(viscous),
                         field=np.asarray(field), offset=offset)
 
@@ -413,16 +482,26 @@ def _bingham_field(
 
 
 def minor_loss(q: ArrayLike, annulus: Annulus, minor_k: float, density: float | None) -> np.ndarray:
-    """Minor losses K·ρ·v²/2 in Pa, v = Q/(wg) the mean gap velocity; 0 when ``minor_k`` = 0."""
+    """Minor losses K·ρ·v²/2 in Pa, with v = Q/(wg) the mean gap velocity.
+
+    ``q`` flow in m³/s (≥ 0), ``annulus`` gives the flow area w·g (m²), ``minor_k`` the sum
+    of the loss coefficients K (≥ 0, dimensionless; values in docs/data_sources.md §4),
+    ``density`` ρ in kg/m³ (needed when ``minor_k`` > 0).  Returns an array of the shape
+    of ``q`` in Pa; zeros when ``minor_k`` = 0.
+
+    >>> gap = Annulus(gap=1e-3, mean_radius=0.1 / (2 * math.pi), length=0.05)
+    >>> round(float(minor_loss(1e-4, gap, 1.0, 3050.0)), 6)  # v = 1 m/s: ½·3050·1²
+    1525.0
+    """
     q = _flows(q)
-    k = _finite(minor_k, "minor_k")
+    k = require_finite(minor_k, "minor_k")
     if k < 0.0:
         raise ValueError(f"minor_k: must be >= 0 (got {k})")
     if k == 0.0:
         return np.zeros(q.shape)
     if density is None:
         raise ValueError("density: needed (kg/m³) when minor_k > 0")
-    rho = _finite(density, "density")
+    rho = require_finite(density, "density")
     if rho <= 0.0:
         raise ValueError(f"density: must be positive (got {rho} kg/m³)")
     v = q / annulus.area
@@ -444,6 +523,18 @@ def blocking_pressure(
 
     ``options`` are passed on to `pressure_drop`.  At q = 0 this is the pressure the valve
     holds before fluid flows (see the module text for each model's value).
+
+    Arguments as for `pressure_drop` (``annulus`` in m, ``z`` in m, ``h`` in A/m,
+    ``viscosity`` in Pa·s).  With Yang's c the static value is 2.07/g·∫τy dz, with the
+    exact Bingham solution 2/g·∫τy dz (docs/data_sources.md §4).
+
+    >>> gap = Annulus(gap=1e-3, mean_radius=0.1 / (2 * math.pi), length=0.05)
+    >>> flat = YieldStress("table", table_h=(0.0, 1e6), table_tau=(20e3, 20e3))
+    >>> z, h = [-0.02, 0.0, 0.02], [1e5, 1e5, 1e5]
+    >>> round(blocking_pressure("bingham", gap, z, h, flat, 0.1))  # 2.07 · 800 Pa·m / 1 mm
+    1656000
+    >>> round(blocking_pressure("bingham", gap, z, h, flat, 0.1, c="exact"))  # 2 · 800 / 1 mm
+    1600000
     """
     drop = pressure_drop(model, q, annulus, z, h, yield_stress, viscosity, **options)
     return float(drop.total)
@@ -464,6 +555,16 @@ def field_limit(
 
     (c/g)∫τy dz with c = 3.07 for Yang's c, 3 for the exact Bingham solution, the fixed c
     otherwise (and Grobler's factor ½(2 − e^(−qγ̇)) → 1).
+
+    Arguments as for `pressure_drop` (``annulus`` and ``z`` in m, ``h`` in A/m).  The
+    high-flow limits of c are those of docs/data_sources.md §4 (Yang et al. 2002 and the
+    exact parallel-plate solution) and of Grobler's model (thesis eq. 2.6).
+
+    >>> gap = Annulus(gap=1e-3, mean_radius=0.1 / (2 * math.pi), length=0.05)
+    >>> flat = YieldStress("table", table_h=(0.0, 1e6), table_tau=(20e3, 20e3))
+    >>> z, h = [-0.02, 0.0, 0.02], [1e5, 1e5, 1e5]
+    >>> round(field_limit("bingham", gap, z, h, flat)), round(field_limit("grobler", gap, z, h, flat))
+    (2456000, 1600000)
     """
     if model not in MODELS:
         raise ValueError(f"model: must be one of {', '.join(MODELS)} (got {model!r})")
@@ -503,8 +604,19 @@ def field_saturation_flow(
     field).  All models' field parts grow monotonically with Q, so the crossing is unique;
     it is bracketed by decades of Q and refined with Brent's method to 1e-10 relative.
     ``options`` are passed on to `pressure_drop` (``c``, ``grobler``, ``weights`` ...).
+
+    Arguments and units as for `pressure_drop`; returns Q in m³/s.
+
+    >>> gap = Annulus(gap=1e-3, mean_radius=0.1 / (2 * math.pi), length=0.05)
+    >>> flat = YieldStress("table", table_h=(0.0, 1e6), table_tau=(20e3, 20e3))
+    >>> z, h = [-0.02, 0.0, 0.02], [1e5, 1e5, 1e5]
+    >>> field_saturation_flow("bingham", gap, z, h, flat, 0.1, c=2.0)  # a fixed c: no growth
+    0.0
+    >>> q = field_saturation_flow("grobler", gap, z, h, flat)
+    >>> round(float(wall_shear_rate(q, gap)), 3)  # ½(2 − e^(−qγ̇)) = 0.95 at γ̇ = ln(10)/1e-3
+    2302.585
     """
-    fraction = _finite(fraction, "fraction")
+    fraction = require_finite(fraction, "fraction")
     if not 0.0 < fraction < 1.0:
         raise ValueError(f"fraction: must be in (0, 1) (got {fraction})")
     limit_options = {k: options[k] for k in ("c", "grobler", "weights") if k in options}

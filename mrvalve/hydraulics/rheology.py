@@ -38,12 +38,12 @@ CARLSON_K: float = 271700.0
 """Pa.  Carlson's yield-stress constant.  The thesis prints 27170 in eq. 2.3, but with
 φ = 0.32 that saturates at only 4.8 kPa, ten times below MRF-132DG's ≈ 48 kPa datasheet
 plateau (thesis Table 2.1).  The literature value 271700 gives 47.9 kPa, which matches the
-datasheet and its spot points (DATA.md §2b, §2c), so it is used here."""
+datasheet and its spot points (docs/data_sources.md §2b, §2c), so it is used here."""
 
 CARLSON_PHI_EXPONENT: float = 1.5239
 CARLSON_H_RATE: float = 6.33e-6  # m/A, the argument scale of tanh in eq. 2.3
 CARRIER_CONSTANTS: dict[str, float] = {"hydrocarbon": 1.0, "water": 1.16, "silicone": 0.95}
-"""Carlson's carrier-fluid factor C (thesis text after eq. 2.3; DATA.md §2b)."""
+"""Carlson's carrier-fluid factor C (thesis text after eq. 2.3; docs/data_sources.md §2b)."""
 
 PHI_MAX: float = 0.6  # upper bound of the iron volume fraction accepted (near random close packing)
 
@@ -51,8 +51,23 @@ YIELD_KINDS: tuple[str, ...] = ("carlson", "table")
 VISCOSITY_KINDS: tuple[str, ...] = ("newtonian", "power_law", "thinning")
 
 
-def _finite(value: object, name: str) -> float:
-    """``value`` as a finite float, else ValueError naming ``name``."""
+def require_finite(value: object, name: str) -> float:
+    """``value`` as a finite float; raises ValueError naming the parameter ``name`` otherwise.
+
+    Accepts anything ``float()`` accepts (numbers, numeric strings).  The message starts
+    with ``name`` so that config errors point at the offending key.
+
+    >>> require_finite("2.5", "eta")
+    2.5
+    >>> require_finite(float("nan"), "eta")
+    Traceback (most recent call last):
+        ...
+    ValueError: eta: must be finite (got nan)
+    >>> require_finite(None, "eta")
+    Traceback (most recent call last):
+        ...
+    ValueError: eta: must be a number (got None)
+    """
     try:
         x = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
@@ -62,24 +77,43 @@ def _finite(value: object, name: str) -> float:
     return x
 
 
-def _positive(value: object, name: str) -> float:
-    x = _finite(value, name)
+def require_positive(value: object, name: str) -> float:
+    """``value`` as a finite float > 0; raises ValueError naming ``name`` otherwise.
+
+    As `require_finite`, plus the check ``value > 0``.
+
+    >>> require_positive(0.112, "eta")
+    0.112
+    >>> require_positive(0, "eta")
+    Traceback (most recent call last):
+        ...
+    ValueError: eta: must be positive (got 0.0)
+    """
+    x = require_finite(value, name)
     if x <= 0.0:
         raise ValueError(f"{name}: must be positive (got {x})")
     return x
 
 
 def _check_phi(phi: object, name: str = "phi") -> float:
-    x = _finite(phi, name)
+    x = require_finite(phi, name)
     if not 0.0 < x < PHI_MAX:
         raise ValueError(f"{name}: must be in (0, {PHI_MAX}) (got {x})")
     return x
 
 
 def carlson_saturation(phi: float, carrier: float = 1.0) -> float:
-    """Saturation yield stress C·K·φ^1.5239 of Carlson's fit, in Pa (47.9 kPa at φ = 0.32)."""
+    """Saturation yield stress C·K·φ^1.5239 of Carlson's fit, in Pa.
+
+    The H → ∞ limit of thesis eq. 2.3 with K = 271700 Pa (docs/data_sources.md §2b).
+    ``phi`` is the iron volume fraction (0 < φ < 0.6), ``carrier`` the carrier factor C
+    (> 0; 1.0 hydrocarbon, 1.16 water, 0.95 silicone).
+
+    >>> round(carlson_saturation(0.32))  # MRF-132DG: 47.9 kPa
+    47862
+    """
     phi = _check_phi(phi)
-    carrier = _positive(carrier, "carrier")
+    carrier = require_positive(carrier, "carrier")
     return carrier * CARLSON_K * phi**CARLSON_PHI_EXPONENT
 
 
@@ -88,6 +122,14 @@ def carlson_yield_stress(h: ArrayLike, phi: float, carrier: float = 1.0) -> np.n
 
     τy = C·K·φ^1.5239·tanh(6.33e-6·|H|), H in A/m (τy is even in H), φ the iron volume
     fraction, C the carrier factor (1.0 hydrocarbon, 1.16 water, 0.95 silicone).
+
+    Parameters: ``h`` field strength in A/m (any shape), ``phi`` in (0, 0.6), ``carrier``
+    C > 0.  Returns τy in Pa, an array of the shape of ``h``.  The form and the constant
+    K = 271700 Pa (the thesis prints 27170) are discussed in docs/data_sources.md §2b,
+    whose check table this reproduces.
+
+    >>> [round(float(x) / 1e3, 2) for x in carlson_yield_stress([0.0, 1e5, -2e5], 0.32)]  # kPa
+    [0.0, 26.81, 40.81]
     """
     tau_sat = carlson_saturation(phi, carrier)
     h = np.abs(np.asarray(h, dtype=float))
@@ -116,8 +158,8 @@ class YieldStress:
     def __post_init__(self) -> None:
         if self.kind not in YIELD_KINDS:
             raise ValueError(f"kind: must be one of {', '.join(YIELD_KINDS)} (got {self.kind!r})")
-        object.__setattr__(self, "scale", _positive(self.scale, "scale"))
-        object.__setattr__(self, "carrier", _positive(self.carrier, "carrier"))
+        object.__setattr__(self, "scale", require_positive(self.scale, "scale"))
+        object.__setattr__(self, "carrier", require_positive(self.carrier, "carrier"))
         if self.kind == "carlson":
             if self.phi is None:
                 raise ValueError("phi: required for kind 'carlson'")
@@ -133,7 +175,11 @@ class YieldStress:
         object.__setattr__(self, "_curve", PchipInterpolator(np.array(h), np.array(tau), extrapolate=False))
 
     def __call__(self, h: ArrayLike) -> np.ndarray:
-        """τy in Pa at field strength ``h`` (A/m, any shape)."""
+        """τy in Pa at field strength ``h`` (A/m, any shape; τy is even in H).
+
+        >>> round(float(YieldStress("carlson", phi=0.32).scaled_to_saturate_at(40e3)(1e7)))
+        40000
+        """
         if self._curve is None:
             return np.asarray(self.scale * carlson_yield_stress(h, self.phi, self.carrier))
         a = np.abs(np.asarray(h, dtype=float))
@@ -153,7 +199,7 @@ class YieldStress:
 
         The thesis scaled its MRF-132 curve to saturate at 40 kPa (its §6.2, Fig. 6.3).
         """
-        tau_sat = _positive(tau_sat, "tau_sat")
+        tau_sat = require_positive(tau_sat, "tau_sat")
         unscaled = self.saturation / self.scale
         if unscaled <= 0.0:
             raise ValueError("table_tau: a curve that is zero everywhere cannot be scaled")
@@ -163,8 +209,8 @@ class YieldStress:
 def _normalise_table(table_h: object, table_tau: object) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """Validated (H, τ) tuples of floats, with (0, 0) put in front when H starts above 0."""
     try:
-        h = [_finite(x, "table_h") for x in table_h]  # type: ignore[union-attr]
-        tau = [_finite(x, "table_tau") for x in table_tau]  # type: ignore[union-attr]
+        h = [require_finite(x, "table_h") for x in table_h]  # type: ignore[union-attr]
+        tau = [require_finite(x, "table_tau") for x in table_tau]  # type: ignore[union-attr]
     except TypeError:
         raise ValueError("table_h: table_h and table_tau must be sequences of numbers") from None
     if len(h) != len(tau):
@@ -208,8 +254,8 @@ class Viscosity:
         if self.kind not in VISCOSITY_KINDS:
             raise ValueError(f"kind: must be one of {', '.join(VISCOSITY_KINDS)} (got {self.kind!r})")
         if self.kind == "thinning":
-            object.__setattr__(self, "eta", _positive(self.eta, "eta"))
-            object.__setattr__(self, "onset", _positive(self.onset, "onset"))
+            object.__setattr__(self, "eta", require_positive(self.eta, "eta"))
+            object.__setattr__(self, "onset", require_positive(self.onset, "onset"))
             object.__setattr__(self, "k", _thinning_index(self.k))
             return
         if self.onset is not None:
@@ -217,27 +263,45 @@ class Viscosity:
         if self.kind == "newtonian":
             if self.eta is None:
                 raise ValueError("eta: required for kind 'newtonian'")
-            object.__setattr__(self, "eta", _positive(self.eta, "eta"))
+            object.__setattr__(self, "eta", require_positive(self.eta, "eta"))
             return
         if self.eta is not None:
             raise ValueError("eta: only for kind 'newtonian' (a power law uses a, p, k)")
-        object.__setattr__(self, "a", _positive(self.a, "a"))
-        object.__setattr__(self, "p", _positive(self.p, "p"))
+        object.__setattr__(self, "a", require_positive(self.a, "a"))
+        object.__setattr__(self, "p", require_positive(self.p, "p"))
         object.__setattr__(self, "k", _thinning_index(self.k))
 
     @classmethod
     def newtonian(cls, eta: float) -> Viscosity:
-        """Constant viscosity ``eta`` in Pa·s."""
+        """Constant viscosity ``eta`` in Pa·s: the plastic viscosity of the Bingham model (thesis eq. 2.2).
+
+        >>> Viscosity.newtonian(0.112)([0.0, 1e3]).tolist()
+        [0.112, 0.112]
+        """
         return cls("newtonian", eta=eta)
 
     @classmethod
     def power_law(cls, a: float, p: float, k: float) -> Viscosity:
-        """η = a·(p·γ̇)^(−k): a in Pa·s, p in s, k dimensionless."""
+        """η = a·(p·γ̇)^(−k): a in Pa·s, p in s, k dimensionless (0 ≤ k < 1).
+
+        The form of Grobler's law (thesis eq. 2.6) and of the thesis' eq. 21.
+
+        >>> float(Viscosity.power_law(1.0, 1e-4, 0.5)(1e4))  # 1·(1e-4·1e4)^−0.5 Pa·s
+        1.0
+        """
         return cls("power_law", a=a, p=p, k=k)
 
     @classmethod
     def thinning(cls, eta: float, onset: float, k: float) -> Viscosity:
-        """η = eta·(1 + γ̇/onset)^(−k): eta in Pa·s, onset in 1/s, k dimensionless."""
+        """η = eta·(1 + γ̇/onset)^(−k): eta in Pa·s, onset in 1/s, k dimensionless (0 ≤ k < 1).
+
+        Not from the thesis: a correction found by reconciling with measurements, Newtonian
+        (η = eta) well below the onset shear rate and a power law well above it.
+
+        >>> law = Viscosity.thinning(0.112, 2e4, 0.3)
+        >>> float(law(0.0)), round(float(law(2e4)), 6)  # eta, then eta·2^−0.3
+        (0.112, 0.090972)
+        """
         return cls("thinning", eta=eta, onset=onset, k=k)
 
     @property
@@ -246,7 +310,13 @@ class Viscosity:
         return self.kind == "newtonian" or self.k == 0.0
 
     def __call__(self, shear_rate: ArrayLike) -> np.ndarray:
-        """η in Pa·s at shear rate ``shear_rate`` (1/s, ≥ 0; magnitudes are used)."""
+        """η in Pa·s at shear rate ``shear_rate`` (1/s, any shape; magnitudes are used).
+
+        Returns an array of the shape of ``shear_rate``; a power law gives inf at γ̇ = 0.
+
+        >>> round(float(THESIS_VISCOSITY(1e4)), 4)  # thesis eq. 21: (1.1e-4·1e4)^−0.3
+        0.9718
+        """
         rate = np.abs(np.asarray(shear_rate, dtype=float))
         if self.kind == "newtonian":
             return np.full(rate.shape, self.eta)
@@ -256,7 +326,16 @@ class Viscosity:
             return np.asarray(self.a * (self.p * rate) ** (-self.k))
 
     def stress(self, shear_rate: ArrayLike) -> np.ndarray:
-        """Viscous shear stress τη = η(γ̇)·γ̇ in Pa (thesis eq. 20); 0 at γ̇ = 0."""
+        """Viscous shear stress τη = η(γ̇)·γ̇ in Pa (thesis eq. 20); 0 at γ̇ = 0.
+
+        ``shear_rate`` in 1/s (any shape; magnitudes are used).  For a power law it is
+        evaluated as a·p^(−k)·γ̇^(1−k), which is finite at γ̇ = 0.
+
+        >>> Viscosity.newtonian(0.112).stress([0.0, 1e3]).tolist()
+        [0.0, 112.0]
+        >>> float(THESIS_VISCOSITY.stress(0.0))
+        0.0
+        """
         rate = np.abs(np.asarray(shear_rate, dtype=float))
         if self.kind != "power_law":
             return np.asarray(self(rate) * rate)
@@ -264,7 +343,7 @@ class Viscosity:
 
 
 def _thinning_index(value: object) -> float:
-    k = _finite(value, "k")
+    k = require_finite(value, "k")
     if not 0.0 <= k < 1.0:
         raise ValueError(f"k: must be in [0, 1) so that the stress grows with shear rate (got {k})")
     return k

@@ -19,24 +19,26 @@ from ..errors import ConfigError
 from .keypath import child
 
 _MISSING = object()
+SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml when installed: same result, faster
 
 
-def _to_python(node: yaml.Node, path: str, marks: dict[str, int]) -> Any:
-    """Turn a composed YAML node into plain Python, recording line numbers."""
+def _to_python(node: yaml.Node, path: str, marks: dict[str, int],
+               scalars: yaml.constructor.SafeConstructor) -> Any:
+    """Turn a composed YAML node into plain Python, recording line numbers (scalars as `yaml.safe_load` reads them)."""
     marks.setdefault(path, node.start_mark.line + 1)
     if isinstance(node, yaml.MappingNode):
         out: dict[str, Any] = {}
         for key_node, value_node in node.value:
-            key = yaml.safe_load(yaml.serialize(key_node))
+            key = scalars.construct_object(key_node, deep=True)
             sub = child(path, str(key))
             marks[sub] = key_node.start_mark.line + 1
             if str(key) in out:
                 raise ConfigError(sub, "key given twice; keep only one of them")
-            out[str(key)] = _to_python(value_node, sub, marks)
+            out[str(key)] = _to_python(value_node, sub, marks, scalars)
         return out
     if isinstance(node, yaml.SequenceNode):
-        return [_to_python(item, child(path, i), marks) for i, item in enumerate(node.value)]
-    return yaml.safe_load(yaml.serialize(node))
+        return [_to_python(item, child(path, i), marks, scalars) for i, item in enumerate(node.value)]
+    return scalars.construct_object(node, deep=True)
 
 
 def load_yaml(path: str | Path) -> Section:
@@ -51,10 +53,19 @@ def load_yaml(path: str | Path) -> Section:
     return parse_yaml(text, str(path))
 
 
+def _compose(text: str) -> yaml.Node | None:
+    """The YAML node tree of `text`: libyaml's parser when installed; on a syntax error, PyYAML's own
+    parser again, so the message is the same on every machine."""
+    try:
+        return yaml.compose(text, Loader=SAFE_LOADER)
+    except yaml.YAMLError:
+        return yaml.compose(text, Loader=yaml.SafeLoader)
+
+
 def parse_yaml(text: str, filename: str = "<config>") -> Section:
     """Parse YAML text into a root `Section` (see `load_yaml`)."""
     try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        node = _compose(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"{filename}:{mark.line + 1}" if mark else filename
@@ -62,7 +73,7 @@ def parse_yaml(text: str, filename: str = "<config>") -> Section:
         raise ConfigError("(syntax)", f"invalid YAML: {problem}", where) from None
     marks: dict[str, int] = {}
     try:
-        data = {} if node is None else _to_python(node, "", marks)
+        data = {} if node is None else _to_python(node, "", marks, yaml.constructor.SafeConstructor())
     except ConfigError as exc:  # a duplicate key: _to_python knows the line, not the file
         raise ConfigError(exc.key, exc.message, f"{filename}:{marks[exc.key]}") from None
     return Section(data=data, path="", source=Source(filename, marks))

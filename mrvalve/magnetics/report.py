@@ -7,9 +7,8 @@ from typing import Any
 import numpy as np
 
 from ..geometry.model import Coil, Geometry
+from ..units import MM2
 from .solution import FieldSolution
-
-MM2 = 1e-6
 
 
 def coil_figures(coil: Coil, current: float, flux_linkage: float, l_secant: float, l_incr: float) -> dict:

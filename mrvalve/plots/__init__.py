@@ -1,0 +1,1 @@
+"""Figures, one module per stage; matplotlib loads on first use (`figure.pyplot`)."""

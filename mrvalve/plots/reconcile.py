@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from functools import singledispatch
 from pathlib import Path
 
 import numpy as np
@@ -10,10 +11,9 @@ import numpy as np
 from ..io.config import design_from_dict
 from ..reconcile.fit import Reconciliation
 from ..reconcile.forward import Forward
-from ..reconcile.measured import CurrentStep, FieldCurve, FlowCurve, Measurement, PressureStep
-from ..reconcile.report import UNITS
+from ..reconcile.measured import FieldCurve, FlowCurve, Measurement, Static, Step
 from ..reconcile.residuals import abscissa, observed
-from .field import finish_figure, pyplot
+from .figure import finish_figure, pyplot
 
 DENSE = 300  # model samples per curve
 
@@ -35,44 +35,74 @@ def reconcile_plots(rec: Reconciliation, folder: str | Path, cache_dir=None) -> 
     return written
 
 
+@singledispatch
 def _dense(m: Measurement) -> Measurement:
     """The same measurement on a fine grid (values zero): where the model curves are drawn."""
-    if isinstance(m, CurrentStep | PressureStep):
-        first = m.t[m.t > 0][0] if np.any(m.t > 0) else m.t[-1] * 1e-3
-        t = np.unique(np.concatenate([[0.0], np.geomspace(min(first, m.t[-1] * 1e-3), m.t[-1], DENSE)]))
-        zeros = np.zeros(len(t))
-        return replace(m, t=t, lines=zeros, **({"current": zeros} if isinstance(m, CurrentStep) else {"dp": zeros}))
-    rows = []
-    for group, _ in _series(m):
-        x = abscissa(m)[group]
-        grid = np.linspace(min(0.0, x.min()), x.max(), DENSE // 3)
-        base = (m.currents[group[0]] if isinstance(m, FlowCurve) else m.currents[group[np.argmax(x)]])
-        for value in grid:
-            rows.append((value, base))
-    x = np.array([r[0] for r in rows])
-    if isinstance(m, FlowCurve):
-        currents = np.array([r[1] for r in rows])
-        return replace(m, flow=x, dp=np.zeros(len(x)), currents=currents, lines=np.zeros(len(x)))
-    varying = int(np.argmax(np.ptp(m.currents, axis=0)))
-    currents = np.array([r[1] for r in rows], dtype=float)
+    raise TypeError(f"not a measurement: {type(m).__name__}")
+
+
+@_dense.register
+def _(m: Step) -> Measurement:
+    first = m.t[m.t > 0][0] if np.any(m.t > 0) else m.t[-1] * 1e-3
+    t = np.unique(np.concatenate([[0.0], np.geomspace(min(first, m.t[-1] * 1e-3), m.t[-1], DENSE)]))
+    zeros = np.zeros(len(t))
+    return replace(m, t=t, lines=zeros, **{m.values_field: zeros})
+
+
+@_dense.register
+def _(m: FlowCurve) -> Measurement:
+    x, currents = _grid(m, lambda group, x: m.currents[group[0]])
+    return replace(m, flow=x, dp=np.zeros(len(x)), currents=np.array(currents), lines=np.zeros(len(x)))
+
+
+@_dense.register
+def _(m: FieldCurve) -> Measurement:
+    x, rows = _grid(m, lambda group, x: m.currents[group[np.argmax(x)]])
+    varying = m.varied
+    currents = np.array(rows, dtype=float)
     scale = np.where(currents[:, varying] != 0, x / np.where(currents[:, varying] != 0, currents[:, varying], 1), 0)
     currents = currents * scale[:, None]
     return replace(m, currents=currents, h=np.zeros(len(x)), lines=np.zeros(len(x)))
 
 
-def _x(m) -> tuple[np.ndarray, str]:
-    if isinstance(m, FlowCurve):
-        return m.flow * 1e3, "flow (L/s)"
-    if isinstance(m, FieldCurve):
-        return abscissa(m), "coil current (A)"
-    return m.t * 1e3, "t (ms)"
+def _grid(m: Static, base) -> tuple[np.ndarray, list[np.ndarray]]:
+    """(x, currents) of DENSE // 3 points from min(0, x) to max x per series, at the currents `base(group, x)`."""
+    rows = []
+    for group, _ in _series(m):
+        x = abscissa(m)[group]
+        grid = np.linspace(min(0.0, x.min()), x.max(), DENSE // 3)
+        currents = base(group, x)
+        for value in grid:
+            rows.append((value, currents))
+    return np.array([r[0] for r in rows]), [r[1] for r in rows]
+
+
+@singledispatch
+def _x(m: Measurement) -> tuple[np.ndarray, str, bool]:
+    """(x of the points in plot units, axis label, whether the axis is logarithmic)."""
+    raise TypeError(f"not a measurement: {type(m).__name__}")
+
+
+@_x.register
+def _(m: FlowCurve) -> tuple[np.ndarray, str, bool]:
+    return m.flow * 1e3, "flow (L/s)", False
+
+
+@_x.register
+def _(m: FieldCurve) -> tuple[np.ndarray, str, bool]:
+    return abscissa(m), "coil current (A)", False
+
+
+@_x.register
+def _(m: Step) -> tuple[np.ndarray, str, bool]:
+    return m.t * 1e3, "t (ms)", True
 
 
 def _measurement_plot(plt, rec: Reconciliation, k: int, dense: Measurement, curves: dict, path: Path) -> Path:
     m = rec.measurements[k]
-    unit, scale = UNITS[m.kind]
-    x, xlabel = _x(m)
-    xd, _ = _x(dense)
+    unit, scale = m.unit, m.scale
+    x, xlabel, log = _x(m)
+    xd, _, _ = _x(dense)
     y = observed(m) * scale
     before, after = rec.baseline.datasets[k].prediction * scale, rec.final.datasets[k].prediction * scale
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 7), sharex=True, gridspec_kw={"height_ratios": [2.2, 1]})
@@ -88,22 +118,26 @@ def _measurement_plot(plt, rec: Reconciliation, k: int, dense: Measurement, curv
     for model, fit, name in ((before, rec.baseline, "baseline"), (after, rec.final, "reconciled")):
         bottom.plot(x, (model - y) / noise, ".", ms=3, label=f"{name}: RMS {fit.datasets[k].gap.normalised:.2f} σ")
     bottom.axhline(0.0, color="k", lw=0.6)
-    if isinstance(m, CurrentStep | PressureStep):
+    if log:
         top.set_xscale("log")
         top.set_xlim(xd[xd > 0][0], xd[-1])
-    top.set_ylabel({"dp_flow": "ΔP", "dp_step": "ΔP", "current_step": "current", "field": "gap |H|"}[m.kind]
-                   + f" ({unit})")
+    top.set_ylabel(f"{m.what} ({unit})")
     top.set_title(f"{m.label}: {rec.verdict[:90]}", fontsize=9)
     bottom.set_ylabel("(model − data)/σ")
     bottom.set_xlabel(xlabel)
     return finish_figure(plt, fig, [top, bottom], path)
 
 
-def _series(m):
-    if isinstance(m, FlowCurve):
-        settings, index = np.unique(m.currents, axis=0, return_inverse=True)
-        return [(np.nonzero(index.ravel() == j)[0], ", ".join(f"{i:.2g} A" for i in s)) for j, s in enumerate(settings)]
+@singledispatch
+def _series(m: Measurement) -> list[tuple[np.ndarray, str]]:
+    """(row indices, legend tag) of each curve drawn for `m`."""
     return [(np.arange(len(observed(m))), "")]
+
+
+@_series.register
+def _(m: FlowCurve) -> list[tuple[np.ndarray, str]]:
+    settings, index = np.unique(m.currents, axis=0, return_inverse=True)
+    return [(np.nonzero(index.ravel() == j)[0], ", ".join(f"{i:.2g} A" for i in s)) for j, s in enumerate(settings)]
 
 
 def _gaps_plot(plt, rec: Reconciliation, path: Path) -> Path:

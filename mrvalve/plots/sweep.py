@@ -14,15 +14,13 @@ import numpy as np
 import pandas as pd
 
 from ..errors import MrvalveError
+from ..evaluation.figures import is_figure, parse_column
 from ..studies.sweep import SweepResult, pareto_front
-from .field import pyplot
+from .figure import pyplot
 
 DEFAULT_X = "step_small.current_t95_ms"
 DEFAULT_Y = "all.blocking_dp_bar"
 DEFAULT_COLOR = "off.dp_max_flow_bar"
-_UNITS = {"ms": "ms", "bar": "bar", "kApm": "kA/m", "W": "W", "lps": "L/s", "mm": "mm"}
-_NAMES = {"gap_H": "gap |H| over the poles", "blocking_dp": "blocking ΔP", "dp_max_flow": "ΔP at the largest flow",
-          "power": "power", "field_saturation_flow": "flow where the field ΔP saturates", "L_over_R": "L/R"}
 _MAX_LABELS = 12  # front points labelled with their parameters
 
 
@@ -86,7 +84,7 @@ def _frame(result_or_df, parameters):
 def _check_columns(df: pd.DataFrame, columns: list[str]) -> None:
     for name in ("feasible", "error", *columns):
         if name not in df.columns:
-            figures = [c for c in df.columns if c.endswith(tuple(f"_{u}" for u in _UNITS))]
+            figures = [c for c in df.columns if is_figure(c)]
             raise MrvalveError(f"the sweep table has no column {name!r}; figures: {', '.join(figures[:30])}")
 
 
@@ -133,20 +131,5 @@ def _fmt(value) -> str:
 
 
 def axis_label(column: str) -> str:
-    """A readable axis label for a sweep column (``all.blocking_dp_bar`` → ``all coils: blocking ΔP (bar)``)."""
-    prefix, _, body = column.rpartition(".")
-    match = re.fullmatch(r"(.+)_(ms|bar|kApm|W|lps|mm)", body)
-    name, unit = (match.group(1), _UNITS[match.group(2)]) if match else (body, "")
-    times = re.fullmatch(r"(current|field|pressure)_t(63|95)", name)
-    text = f"{times.group(1)} {times.group(2)} % time" if times else _NAMES.get(name, name.replace("_", " "))
-    where = _where(prefix)
-    return f"{where}{text}" + (f" ({unit})" if unit else "")
-
-
-def _where(prefix: str) -> str:
-    if not prefix:
-        return ""
-    if prefix.startswith("step_"):
-        coil = prefix.removeprefix("step_")
-        return "step on all coils: " if coil == "all" else f"step on the {coil} coil: "
-    return {"off": "coils off: ", "all": "all coils on: "}.get(prefix, f"{prefix}: ")
+    """A readable axis label for a sweep column (``all.blocking_dp_bar`` → ``all coils on: blocking ΔP (bar)``)."""
+    return parse_column(column).label

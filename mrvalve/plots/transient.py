@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 
 from ..magnetics.transient import TransientResult
-from .field import finish_figure, pyplot
+from ..units import BAR, LPS
+from .figure import finish_figure, pyplot
 
 
 def plot_transient(result: TransientResult, path: str | Path, log_time: bool = False) -> Path:
@@ -27,7 +28,7 @@ def plot_transient(result: TransientResult, path: str | Path, log_time: bool = F
         a1.axvline(tau * 1e3, color="grey", linestyle=":", linewidth=0.9, label=f"L/R {name} {tau * 1e3:.1f} ms")
     a2.plot(t[shown], result.gap_h_active[shown] / 1e3, label="mean over the active segments")
     a2.plot(t[shown], result.gap_h_mean[shown] / 1e3, label="mean along the probe")
-    a3.plot(t[shown], result.field_dp[shown] / 1e5, label=f"at {result.flow * 1e3:.3g} L/s")
+    a3.plot(t[shown], result.field_dp[shown] / BAR, label=f"at {result.flow / LPS:.3g} L/s")
     for ax in (a1, a2, a3):
         if result.t_off is not None:
             ax.axvline(result.t_off * 1e3, color="k", linestyle="--", linewidth=0.8, label="switch-off")

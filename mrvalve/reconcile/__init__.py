@@ -1,0 +1,1 @@
+"""Reconciliation with measured data: rig CSVs, the forward model, residuals, the effect library and the fits."""

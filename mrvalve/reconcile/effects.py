@@ -18,11 +18,12 @@ import numpy as np
 
 from ..design import Design
 from ..materials import MU0
+from .measured import CurrentStep, FieldCurve, FlowCurve, PressureStep
 
-STATIC_FLOW = "dp_flow"
-CURRENT_STEP = "current_step"
-FIELD = "field"
-PRESSURE_STEP = "dp_step"
+STATIC_FLOW = FlowCurve.kind
+CURRENT_STEP = CurrentStep.kind
+FIELD = FieldCurve.kind
+PRESSURE_STEP = PressureStep.kind
 STEPS = frozenset({CURRENT_STEP, PRESSURE_STEP})
 PRESSURES = frozenset({STATIC_FLOW, PRESSURE_STEP})
 
@@ -39,13 +40,16 @@ class Parameter:
     log: bool = False
 
     def to_fit(self, value: float) -> float:
+        """`value` (config units) in fitting space: its log when `log`."""
         return math.log(value) if self.log else value
 
     def from_fit(self, u: float) -> float:
+        """The config-unit value of fitting-space `u`."""
         return float(math.exp(u) if self.log else u)
 
     @property
     def fit_bounds(self) -> tuple[float, float]:
+        """(lower, upper) in fitting space."""
         return self.to_fit(self.lower), self.to_fit(self.upper)
 
 
@@ -54,6 +58,8 @@ Apply = Callable[[dict, Mapping[str, float], Design], dict]
 
 @dataclass(frozen=True)
 class Effect:
+    """A missing physical effect: its parameters and how it changes a config."""
+
     id: str
     meaning: str
     parameters: tuple[Parameter, ...]

@@ -37,7 +37,7 @@ from ..evaluation.spec import eval_spec
 from ..io.config import design_from_dict
 from ..io.keypath import get_key, set_key
 from ..io.yamlsource import Section, Source
-from .effects import EFFECTS, Parameter
+from .effects import EFFECTS, STEPS, Parameter
 from .forward import Forward
 from .measured import Measurement
 from .residuals import Gap, Region, abscissa, gap, measurement_noise, observed, systematic_regions
@@ -58,6 +58,7 @@ class FreeParameter:
     upper: float
 
     def parameter(self, raw: dict) -> Parameter:
+        """The fitted `Parameter`, starting at the value in `raw` (clipped to the bounds) or mid-range."""
         value = get_key(raw, self.key)
         initial = min(max(float(value), self.lower), self.upper) if value is not None else 0.5 * (
             self.lower + self.upper)
@@ -66,6 +67,8 @@ class FreeParameter:
 
 @dataclass(frozen=True)
 class Settings:
+    """How to reconcile: free baseline parameters, ΔBIC to name an effect, candidate effect ids, most effects."""
+
     free: tuple[FreeParameter, ...] = ()
     significance: float = SIGNIFICANCE
     candidates: tuple[str, ...] = tuple(EFFECTS)
@@ -137,15 +140,19 @@ class ModelFit:
 
     @property
     def regions(self) -> tuple[Region, ...]:
+        """The systematic regions of every measurement."""
         return tuple(r for d in self.datasets for r in d.regions)
 
     @property
     def at_noise(self) -> bool:
+        """Whether the model is within the noise: gap ≤ AT_NOISE σ and no systematic region."""
         return self.gap <= AT_NOISE and not self.regions
 
 
 @dataclass(frozen=True)
 class Candidate:
+    """One effect tried on top of the current model."""
+
     id: str
     fit: ModelFit | None
     delta_bic: float  # BIC(current) − BIC(with it); > 0 is better
@@ -154,6 +161,8 @@ class Candidate:
 
 @dataclass(frozen=True)
 class Round:
+    """One round of trying every remaining effect, and the one named (if any)."""
+
     before: ModelFit
     candidates: tuple[Candidate, ...]  # best first
     chosen: str | None
@@ -162,6 +171,8 @@ class Round:
 
 @dataclass(frozen=True)
 class Reconciliation:
+    """The whole run: data, noise σ, baseline, rounds, the final model and the verdict."""
+
     valve: str
     measurements: tuple[Measurement, ...]
     noise: tuple[float, ...]  # σ per measurement (SI)
@@ -355,7 +366,7 @@ class _Fitter:
         """True when a prediction needs new field solutions (eddy-current runs or tables)."""
         kinds = {self.forward.measurements[k].kind for k in touched}
         transient = "eddy_currents" in effects or self.forward.base.raw.get("response", {}).get("model") == "transient"
-        return bool(kinds & {"current_step", "dp_step"}) and transient or any(EFFECTS[e].magnetic for e in effects)
+        return bool(kinds & STEPS) and transient or any(EFFECTS[e].magnetic for e in effects)
 
     def _model(self, effects, values, intervals, raw, predictions) -> ModelFit:
         names = self.design.geometry.coils

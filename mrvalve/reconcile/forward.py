@@ -13,20 +13,27 @@ from __future__ import annotations
 import copy
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import singledispatch
 from pathlib import Path
 
 import numpy as np
 
 from ..design import MAGNETIC_SECTIONS, Design, config_hash
 from ..errors import MrvalveError
-from ..evaluation.evaluate import field_dp_along, gap_annulus, lagged_field_dp, pressure_drop_for
-from ..evaluation.response import step_response
+from ..evaluation.gap import (
+    gap_annulus,
+    lagged_field_dp,
+    pressure_drop_for,
+    profile_field_dp,
+    step_field_dp,
+    supply_step,
+)
 from ..evaluation.spec import EvalSpec, eval_spec
 from ..hydraulics.annulus import Annulus
 from ..io.config import design_from_dict
 from ..solve import point_solver
-from ..tables.table import Table, build_table, load_table, save_table
-from .measured import CurrentStep, FieldCurve, FlowCurve, Measurement, PressureStep
+from ..tables import Table, build_table, cached_table
+from .measured import CurrentStep, FieldCurve, FlowCurve, Measurement, PressureStep, Static, Step
 
 TRANSIENT_STEPS = 40  # time steps of an eddy-current run (geometric from 1 µs): t63 within 1 % of 90 steps
 CURRENT_MARGIN = 1.3  # table reach beyond the largest measured or steady current
@@ -49,7 +56,7 @@ def field_hash(raw: dict) -> str:
 
 @dataclass(frozen=True)
 class Context:
-    """One config, built: design, evaluator spec, table and gap annulus."""
+    """One config, built: design, evaluator spec, table, gap probe name and gap annulus."""
 
     design: Design
     spec: EvalSpec
@@ -70,6 +77,7 @@ class Forward:
         self._transients: dict[tuple, object] = {}
 
     def context(self, raw: dict) -> Context:
+        """`raw` (a config derived from the base valve) built, with its table (cached by `field_hash`)."""
         design = design_from_dict(raw, self.base.source)
         spec = eval_spec(design)
         probe = design.geometry.probes[0].name
@@ -77,19 +85,12 @@ class Forward:
                        gap_annulus(design, spec.hydraulics.extra_length, probe))
 
     def table(self, design: Design) -> Table:
+        """The lookup table of `design` on `axes`, built once per `field_hash` (and kept in `cache_dir`)."""
         key = field_hash(design.raw)
         if key not in self._tables:
-            self._tables[key] = self._cached_table(design, key)
+            self._tables[key], _ = cached_table(design, self.cache_dir,
+                                                lambda: build_table(design, point_solver(design), self.axes), key)
         return self._tables[key]
-
-    def _cached_table(self, design: Design, key: str) -> Table:
-        folder = self.cache_dir / key[:20] if self.cache_dir is not None else None
-        if folder is not None and (folder / "table.json").exists():
-            return load_table(folder)
-        table = build_table(design, point_solver(design), self.axes)
-        if folder is not None:
-            save_table(table, folder)
-        return table
 
     def predict(self, raw: dict, which: Sequence[int] | None = None) -> dict[int, np.ndarray]:
         """Model values at each measurement's points (Pa, A or A/m), by measurement index.
@@ -98,34 +99,17 @@ class Forward:
         """
         ctx = self.context(raw)
         which = range(len(self.measurements)) if which is None else which
-        steps = {}
+        steps: dict[tuple, float | None] = {}  # step key → flow of its shared run (the first pressure step's)
         for k in which:
-            m = self.measurements[k]
-            if isinstance(m, CurrentStep | PressureStep):
-                key = _step_key(m)
-                flow = m.flow if isinstance(m, PressureStep) else None
+            wants = _shared_run(self.measurements[k])
+            if wants is not None:
+                key, flow = wants
                 if key not in steps or (flow is not None and steps[key] is None):
                     steps[key] = flow
         runs = {key: self._step(ctx, dict(key[0]), key[1], flow) for key, flow in steps.items()}
-        out = {}
-        for k in which:
-            m = self.measurements[k]
-            if isinstance(m, FlowCurve):
-                out[k] = _flow_curve(ctx, m)
-            elif isinstance(m, FieldCurve):
-                out[k] = np.array([gap_field(ctx.table, ctx.probe, i) for i in m.currents])
-            else:
-                t, currents, dp, flow = runs[_step_key(m)]
-                if isinstance(m, CurrentStep):
-                    out[k] = np.interp(m.t, t, currents[:, ctx.table.coil_names.index(m.coil)])
-                elif flow == m.flow:
-                    out[k] = np.interp(m.t, t, dp)
-                else:  # another flow than the shared run's: its own run
-                    t, _, dp, _ = self._step(ctx, m.voltages, float(m.t[-1]), m.flow)
-                    out[k] = np.interp(m.t, t, dp)
-        return out
+        return {k: _predicted(self.measurements[k], self, ctx, runs) for k in which}
 
-    def _step(self, ctx: Context, voltages: dict[str, float], duration: float, flow: float | None):
+    def _step(self, ctx: Context, voltages: dict[str, float], duration: float, flow: float | None) -> Run:
         """(t s, currents (n, N) A, total ΔP Pa at `flow` or None, flow m³/s) after the supply step."""
         if ctx.spec.response.model == "transient":
             return (*self._transient_step(ctx, voltages, duration, flow), flow)
@@ -149,32 +133,75 @@ class Forward:
         tr = self._transients[key]
         if flow is None:
             return tr.t, tr.currents, None
-        quasi_static = np.array([pressure_drop_for(ctx.spec, ctx.annulus, flow, tr.gap_z, h).field[0]
-                                 for h in tr.gap_profile])
+        quasi_static = profile_field_dp(ctx.spec, ctx.annulus, flow, tr.gap_z, tr.gap_profile)
         field = lagged_field_dp(ctx.spec, ctx.annulus, ctx.table, ctx.probe, flow, tr.t, quasi_static,
                                 tr.steady_currents)
         return tr.t, tr.currents, _off_state(ctx, flow) + field
 
 
-def _step_key(m: CurrentStep | PressureStep) -> tuple:
+Run = tuple[np.ndarray, np.ndarray, np.ndarray | None, float | None]  # see Forward._step
+
+
+def _step_key(m: Step) -> tuple:
+    """What a step's simulation depends on besides the config: the voltages (V) and the duration (s)."""
     return tuple(sorted(m.voltages.items())), float(m.t[-1])
 
 
+@singledispatch
+def _shared_run(m: Measurement) -> tuple[tuple, float | None] | None:
+    """(step key, flow m³/s or None) of the step simulation `m` reads; None for a static measurement."""
+    return None
+
+
+@_shared_run.register
+def _(m: CurrentStep) -> tuple[tuple, float | None]:
+    return _step_key(m), None
+
+
+@_shared_run.register
+def _(m: PressureStep) -> tuple[tuple, float | None]:
+    return _step_key(m), m.flow
+
+
+@singledispatch
+def _predicted(m: Measurement, forward: Forward, ctx: Context, runs: dict[tuple, Run]) -> np.ndarray:
+    """The model's values at `m`'s points (its SI unit), from `runs` (by step key) for steps."""
+    raise TypeError(f"not a measurement: {type(m).__name__}")
+
+
+@_predicted.register
+def _(m: FlowCurve, forward: Forward, ctx: Context, runs: dict[tuple, Run]) -> np.ndarray:
+    return _flow_curve(ctx, m)
+
+
+@_predicted.register
+def _(m: FieldCurve, forward: Forward, ctx: Context, runs: dict[tuple, Run]) -> np.ndarray:
+    return np.array([gap_field(ctx.table, ctx.probe, i) for i in m.currents])
+
+
+@_predicted.register
+def _(m: CurrentStep, forward: Forward, ctx: Context, runs: dict[tuple, Run]) -> np.ndarray:
+    t, currents, _, _ = runs[_step_key(m)]
+    return np.interp(m.t, t, currents[:, ctx.table.coil_names.index(m.coil)])
+
+
+@_predicted.register
+def _(m: PressureStep, forward: Forward, ctx: Context, runs: dict[tuple, Run]) -> np.ndarray:
+    t, _, dp, flow = runs[_step_key(m)]
+    if flow != m.flow:  # another flow than the shared run's: its own run
+        t, _, dp, _ = forward._step(ctx, m.voltages, float(m.t[-1]), m.flow)
+    return np.interp(m.t, t, dp)
+
+
 def _lumped_step(ctx: Context, voltages: dict[str, float], duration: float, flow: float | None):
-    coils = ctx.design.geometry.coils
-    sub = ctx.table.slice({c.name: 0.0 for c in coils if c.name not in voltages})
-    keep = sub.coil_names
-    resp = step_response(sub, voltages, resistance={c.name: c.resistance for c in coils if c.name in keep},
-                         source_resistance={c.name: c.source_resistance for c in coils if c.name in keep},
-                         duration=duration * (1 + 1e-9))
-    currents = np.zeros((len(resp.t), len(coils)))
-    for j, name in enumerate(keep):
+    """(t s, currents (n, N) A, total ΔP Pa at `flow` or None) of the lumped step response on the table."""
+    sub, resp = supply_step(ctx.design, ctx.table, voltages, duration * (1 + 1e-9))
+    currents = np.zeros((len(resp.t), len(ctx.design.geometry.coils)))
+    for j, name in enumerate(sub.coil_names):
         currents[:, ctx.table.coil_names.index(name)] = resp.currents[:, j]
     if flow is None:
         return resp.t, currents, None
-    quasi_static = field_dp_along(sub, resp, ctx.spec, ctx.annulus, ctx.probe, flow)
-    field = lagged_field_dp(ctx.spec, ctx.annulus, sub, ctx.probe, flow, resp.t, quasi_static, resp.currents[-1])
-    return resp.t, currents, _off_state(ctx, flow) + field
+    return resp.t, currents, _off_state(ctx, flow) + step_field_dp(ctx.spec, ctx.annulus, sub, ctx.probe, flow, resp)
 
 
 def _off_state(ctx: Context, flow: float) -> float:
@@ -185,6 +212,7 @@ def _off_state(ctx: Context, flow: float) -> float:
 
 
 def _flow_curve(ctx: Context, m: FlowCurve) -> np.ndarray:
+    """Total ΔP (Pa) at each row's flow and coil currents, one pressure-model call per current setting."""
     out = np.empty(len(m.flow))
     settings, index = np.unique(m.currents, axis=0, return_inverse=True)
     for k, currents in enumerate(settings):
@@ -212,17 +240,9 @@ def _inside(table: Table, currents) -> list[float]:
 def table_axes(design: Design, measurements: Sequence[Measurement]) -> tuple[np.ndarray, ...]:
     """Current axes (A) that cover every measured current and every stepped coil's steady current."""
     coils = design.geometry.coils
-    names = [c.name for c in coils]
     reach = np.array([c.operating_current or 0.0 for c in coils])
     for m in measurements:
-        if isinstance(m, FlowCurve | FieldCurve):
-            reach = np.maximum(reach, np.max(np.abs(m.currents), axis=0))
-        else:
-            for name, volts in m.voltages.items():
-                k = names.index(name)
-                reach[k] = max(reach[k], abs(volts) / coils[k].resistance)
-            if isinstance(m, CurrentStep):
-                reach[names.index(m.coil)] = max(reach[names.index(m.coil)], float(np.max(np.abs(m.current))))
+        reach = np.maximum(reach, _reach(m, design))
     reach = np.where(reach > 0, reach, 1.0) * CURRENT_MARGIN
     axes = []
     for r in reach:
@@ -231,3 +251,35 @@ def table_axes(design: Design, measurements: Sequence[Measurement]) -> tuple[np.
             positive = np.concatenate([np.linspace(-0.25 * r, 0.0, NEGATIVE_POINTS + 1)[:-1], positive])
         axes.append(positive)
     return tuple(axes)
+
+
+@singledispatch
+def _reach(m: Measurement, design: Design) -> np.ndarray:
+    """The largest current (A) per coil that `m` needs the table to cover."""
+    raise TypeError(f"not a measurement: {type(m).__name__}")
+
+
+@_reach.register
+def _(m: Static, design: Design) -> np.ndarray:
+    return np.max(np.abs(m.currents), axis=0)
+
+
+@_reach.register
+def _(m: Step, design: Design) -> np.ndarray:
+    """Each stepped coil's steady current |V|/R."""
+    coils = design.geometry.coils
+    names = [c.name for c in coils]
+    reach = np.zeros(len(coils))
+    for name, volts in m.voltages.items():
+        k = names.index(name)
+        reach[k] = abs(volts) / coils[k].resistance
+    return reach
+
+
+@_reach.register
+def _(m: CurrentStep, design: Design) -> np.ndarray:
+    """The steady currents, and the measured coil's largest measured current."""
+    reach = _reach.dispatch(Step)(m, design)
+    k = [c.name for c in design.geometry.coils].index(m.coil)
+    reach[k] = max(reach[k], float(np.max(np.abs(m.current))))
+    return reach

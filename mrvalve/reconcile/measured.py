@@ -1,7 +1,7 @@
 """Measured test-rig data: CSV files with units in the column names, read into SI dataclasses.
 
 A file holds one measurement; its header row names what was measured and
-decides the kind (`KINDS`):
+decides the kind (`KINDS`, each a dataclass with that `kind` id):
 
 ``dp_flow``       flow_* and dp_* (no time), optional I_<coil>: ΔP vs flow at given currents.
 ``current_step``  t_* and current_*: a coil's current after a supply-voltage step at t = 0.
@@ -29,7 +29,9 @@ import io
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import singledispatch
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import yaml
@@ -37,7 +39,6 @@ import yaml
 from ..errors import MrvalveError
 from ..io.files import atomic_write_text
 
-KINDS = ("dp_flow", "current_step", "field", "dp_step")
 MIN_ROWS = 3
 
 # quantity -> (what it is, {unit as displayed: (multiplier, divisor) to SI})
@@ -53,18 +54,6 @@ _COIL_UNITS: dict[str, tuple[str, dict[str, tuple[int, int]]]] = {
     "I": ("coil current", {"": (1, 1), "A": (1, 1), "mA": (1, 1000)}),
     "V": ("supply voltage", {"": (1, 1), "V": (1, 1)}),
 }
-_ALLOWED = {
-    "dp_flow": {"flow", "dp", "I"},
-    "current_step": {"t", "current", "coil", "voltage", "V"},
-    "field": {"H", "I"},
-    "dp_step": {"t", "dp", "flow", "coil", "voltage", "V"},
-}
-_TAKES = {
-    "dp_flow": "flow_* and dp_* without time, optionally I_<coil>",
-    "current_step": "t_* and current_*, optionally coil, voltage_V and V_<coil>",
-    "field": "H_* and at least one I_<coil>",
-    "dp_step": "t_* and dp_*, optionally flow_*, coil, voltage_V and V_<coil>",
-}
 _SIDECAR_KEYS = ("coil", "voltage_V", "voltages_V", "flow_lps", "noise_A", "noise_bar", "notes")
 
 Key = tuple[str, str | None]  # (quantity, coil)
@@ -77,7 +66,15 @@ class DataError(MrvalveError):
 
 
 class _FromFile:
-    """What every measurement has: the file it was read from (`path`) and that file's name."""
+    """What every measurement has: the file it was read from (`path`), and what its kind is (class data)."""
+
+    kind: ClassVar[str]  # the kind's id: KINDS, DatasetFit.kind, effects' `touches`
+    columns: ClassVar[frozenset[str]]  # the column quantities its file may hold
+    takes: ClassVar[str]  # those columns, as error messages describe them
+    values_field: ClassVar[str]  # the field holding the measured values
+    what: ClassVar[str]  # the measured quantity, as an axis label
+    unit: ClassVar[str]  # the unit values are shown in
+    scale: ClassVar[float]  # SI value × scale = value in `unit`
 
     path: str
 
@@ -86,22 +83,64 @@ class _FromFile:
         """The file's name."""
         return Path(self.path).name
 
+    @property
+    def values(self) -> np.ndarray:
+        """The measured values (SI: Pa, A or A/m), one per row."""
+        return getattr(self, self.values_field)
+
+    @staticmethod
+    def fits(have: set[str]) -> bool:
+        """Whether a header holding the column quantities `have` is this kind."""
+        raise NotImplementedError
+
+
+class Static(_FromFile):
+    """A measurement at given coil currents (`currents`, (n, n_coils) A), one row per point."""
+
+    currents: np.ndarray
+
+
+class Step(_FromFile):
+    """A measurement after a supply step at t = 0 from rest: samples at `t` (s), stepped `voltages` (V)."""
+
+    t: np.ndarray
+    voltages: dict[str, float]
+
 
 @dataclass(frozen=True)
-class FlowCurve(_FromFile):
+class FlowCurve(Static):
     """Pressure drop vs flow at given coil currents; coils without an I_ column are at 0 A."""
+
+    kind: ClassVar[str] = "dp_flow"
+    columns: ClassVar[frozenset[str]] = frozenset({"flow", "dp", "I"})
+    takes: ClassVar[str] = "flow_* and dp_* without time, optionally I_<coil>"
+    values_field: ClassVar[str] = "dp"
+    what: ClassVar[str] = "ΔP"
+    unit: ClassVar[str] = "bar"
+    scale: ClassVar[float] = 1e-5
 
     path: str
     flow: np.ndarray  # m³/s, ≥ 0
     dp: np.ndarray  # Pa
     currents: np.ndarray  # (n, n_coils) A, columns in the order of the reader's coil_names
     lines: np.ndarray  # 1-based source line of each row
-    kind: str = "dp_flow"
+
+    @staticmethod
+    def fits(have: set[str]) -> bool:
+        return "flow" in have and "dp" in have and "t" not in have
 
 
 @dataclass(frozen=True)
-class CurrentStep(_FromFile):
+class CurrentStep(Step):
     """Current (A) of `coil` after a supply step at t = 0 (s) from rest; `voltages` (V) lists every stepped coil."""
+
+    kind: ClassVar[str] = "current_step"
+    columns: ClassVar[frozenset[str]] = frozenset({"t", "current", "coil", "voltage", "V"})
+    takes: ClassVar[str] = "t_* and current_*, optionally coil, voltage_V and V_<coil>"
+    values_field: ClassVar[str] = "current"
+    what: ClassVar[str] = "current"
+    unit: ClassVar[str] = "A"
+    scale: ClassVar[float] = 1.0
 
     path: str
     t: np.ndarray  # s, strictly increasing, ≥ 0
@@ -109,24 +148,51 @@ class CurrentStep(_FromFile):
     coil: str
     voltages: dict[str, float]  # V, includes `coil`; coils not listed are idle
     lines: np.ndarray
-    kind: str = "current_step"
     noise: float | None = None  # A, σ of a reading when known (sidecar noise_A), else estimated from the data
+
+    @staticmethod
+    def fits(have: set[str]) -> bool:
+        return "t" in have and "current" in have
 
 
 @dataclass(frozen=True)
-class FieldCurve(_FromFile):
+class FieldCurve(Static):
     """Static mean gap |H| (A/m) vs coil currents (A); coils without an I_ column are at 0 A."""
+
+    kind: ClassVar[str] = "field"
+    columns: ClassVar[frozenset[str]] = frozenset({"H", "I"})
+    takes: ClassVar[str] = "H_* and at least one I_<coil>"
+    values_field: ClassVar[str] = "h"
+    what: ClassVar[str] = "gap |H|"
+    unit: ClassVar[str] = "kA/m"
+    scale: ClassVar[float] = 1e-3
 
     path: str
     currents: np.ndarray  # (n, n_coils) A
     h: np.ndarray  # A/m, ≥ 0
     lines: np.ndarray
-    kind: str = "field"
+
+    @staticmethod
+    def fits(have: set[str]) -> bool:
+        return "H" in have and "I" in have
+
+    @property
+    def varied(self) -> int:
+        """Index of the coil whose current varies most (the curve's abscissa)."""
+        return int(np.argmax(np.ptp(self.currents, axis=0)))
 
 
 @dataclass(frozen=True)
-class PressureStep(_FromFile):
+class PressureStep(Step):
     """Total pressure drop (Pa) after a supply step at t = 0 (s), at constant flow (m³/s)."""
+
+    kind: ClassVar[str] = "dp_step"
+    columns: ClassVar[frozenset[str]] = frozenset({"t", "dp", "flow", "coil", "voltage", "V"})
+    takes: ClassVar[str] = "t_* and dp_*, optionally flow_*, coil, voltage_V and V_<coil>"
+    values_field: ClassVar[str] = "dp"
+    what: ClassVar[str] = "ΔP"
+    unit: ClassVar[str] = "bar"
+    scale: ClassVar[float] = 1e-5
 
     path: str
     t: np.ndarray  # s, strictly increasing, ≥ 0
@@ -134,11 +200,16 @@ class PressureStep(_FromFile):
     flow: float  # m³/s
     voltages: dict[str, float]  # V, the stepped coils
     lines: np.ndarray
-    kind: str = "dp_step"
     noise: float | None = None  # Pa, σ of a reading when known (sidecar noise_bar), else estimated from the data
+
+    @staticmethod
+    def fits(have: set[str]) -> bool:
+        return "t" in have and "dp" in have
 
 
 Measurement = FlowCurve | CurrentStep | FieldCurve | PressureStep
+KIND_TYPES: tuple[type[Measurement], ...] = (FlowCurve, CurrentStep, FieldCurve, PressureStep)
+KINDS = tuple(k.kind for k in KIND_TYPES)  # "dp_flow", "current_step", "field", "dp_step"
 
 
 @dataclass(frozen=True)
@@ -306,30 +377,22 @@ def _parse_header(tab: _Table, coils: Sequence[str]) -> Cols:
     return cols
 
 
-def _matching_kinds(have: set[str]) -> list[str]:
-    t, dp = "t" in have, "dp" in have
-    found = {
-        "dp_flow": "flow" in have and dp and not t,
-        "current_step": t and "current" in have,
-        "field": "H" in have and "I" in have,
-        "dp_step": t and dp,
-    }
-    return [k for k in KINDS if found[k]]
-
-
-def _detect_kind(tab: _Table, cols: Cols) -> str:
+def _detect_kind(tab: _Table, cols: Cols) -> type[Measurement]:
     at = f"{tab.path}:{tab.header_line}: "
     names = ", ".join(c.name for c in cols.values())
-    kinds = _matching_kinds({q for q, _ in cols})
+    have = {q for q, _ in cols}
+    kinds = [k for k in KIND_TYPES if k.fits(have)]
     if not kinds:
-        needs = "; ".join(f"{k} needs {_TAKES[k]}" for k in KINDS)
+        needs = "; ".join(f"{k.kind} needs {k.takes}" for k in KIND_TYPES)
         raise DataError(f"{at}the columns {names} match no kind of measurement ({needs}); add or rename columns")
     if len(kinds) > 1:
-        raise DataError(f"{at}the columns {names} fit both {' and '.join(kinds)}; put each measurement in its own file")
+        raise DataError(f"{at}the columns {names} fit both {' and '.join(k.kind for k in kinds)}; put each "
+                        "measurement in its own file")
     kind = kinds[0]
     for col in cols.values():
-        if col.quantity not in _ALLOWED[kind]:
-            raise DataError(f"{at}{col.label}: does not belong in a {kind} file ({_TAKES[kind]}); remove or move it")
+        if col.quantity not in kind.columns:
+            raise DataError(f"{at}{col.label}: does not belong in a {kind.kind} file ({kind.takes}); remove or "
+                            "move it")
     return kind
 
 
@@ -655,11 +718,11 @@ def _pressure_step(tab: _Table, cols: Cols, vals: Vals, coils: Sequence[str]) ->
                         noise=side.noise.get("bar"))
 
 
-_BUILDERS: dict[str, Callable[[_Table, Cols, Vals, Sequence[str]], Measurement]] = {
-    "dp_flow": _flow_curve,
-    "current_step": _current_step,
-    "field": _field_curve,
-    "dp_step": _pressure_step,
+_BUILDERS: dict[type[Measurement], Callable[[_Table, Cols, Vals, Sequence[str]], Measurement]] = {
+    FlowCurve: _flow_curve,
+    CurrentStep: _current_step,
+    FieldCurve: _field_curve,
+    PressureStep: _pressure_step,
 }
 
 
@@ -699,33 +762,48 @@ def _current_columns(m: FlowCurve | FieldCurve, coils: Sequence[str]) -> tuple[l
     return [f"I_{c}_A" for c in coils], [_fmt(currents[:, j]) for j in range(len(coils))]
 
 
-def _voltage_columns(m: CurrentStep | PressureStep, coils: Sequence[str], n: int) -> tuple[list[str], list[list[str]]]:
+def _voltage_columns(m: Step, coils: Sequence[str], n: int) -> tuple[list[str], list[list[str]]]:
     for c in m.voltages:
         _check_coil(c, coils, f"{m.path} (voltages)")
     stepped = [c for c in coils if c in m.voltages]
     return [f"V_{c}_V" for c in stepped], [[repr(float(m.voltages[c]))] * n for c in stepped]
 
 
-def _canonical(m: Measurement, coils: Sequence[str]) -> tuple[list[str], list[list[str]]]:
+Canonical = tuple[list[str], list[list[str]]]  # header, columns as text
+
+
+@singledispatch
+def _canonical(m: Measurement, coils: Sequence[str]) -> Canonical:
     """Header and columns (as text, SI units) of the file that reads back as `m`."""
-    match m:
-        case FlowCurve():
-            names, currents = _current_columns(m, coils)
-            return ["flow_m3ps", "dp_Pa", *names], [_fmt(m.flow), _fmt(m.dp), *currents]
-        case FieldCurve():
-            names, currents = _current_columns(m, coils)
-            return [*names, "H_Apm"], [*currents, _fmt(m.h)]
-        case CurrentStep():
-            _check_coil(m.coil, coils, f"{m.path} (coil)")
-            if m.coil not in m.voltages:
-                raise DataError(f"{m.path}: the voltages do not include the measured coil {m.coil}; add its voltage")
-            names, volts = _voltage_columns(m, coils, len(m.t))
-            return ["t_s", "current_A", "coil", *names], [_fmt(m.t), _fmt(m.current), [m.coil] * len(m.t), *volts]
-        case PressureStep():
-            names, volts = _voltage_columns(m, coils, len(m.t))
-            flow = [repr(float(m.flow))] * len(m.t)
-            return ["t_s", "dp_Pa", "flow_m3ps", *names], [_fmt(m.t), _fmt(m.dp), flow, *volts]
     raise TypeError(f"not a measurement: {type(m).__name__}")
+
+
+@_canonical.register
+def _(m: FlowCurve, coils: Sequence[str]) -> Canonical:
+    names, currents = _current_columns(m, coils)
+    return ["flow_m3ps", "dp_Pa", *names], [_fmt(m.flow), _fmt(m.dp), *currents]
+
+
+@_canonical.register
+def _(m: FieldCurve, coils: Sequence[str]) -> Canonical:
+    names, currents = _current_columns(m, coils)
+    return [*names, "H_Apm"], [*currents, _fmt(m.h)]
+
+
+@_canonical.register
+def _(m: CurrentStep, coils: Sequence[str]) -> Canonical:
+    _check_coil(m.coil, coils, f"{m.path} (coil)")
+    if m.coil not in m.voltages:
+        raise DataError(f"{m.path}: the voltages do not include the measured coil {m.coil}; add its voltage")
+    names, volts = _voltage_columns(m, coils, len(m.t))
+    return ["t_s", "current_A", "coil", *names], [_fmt(m.t), _fmt(m.current), [m.coil] * len(m.t), *volts]
+
+
+@_canonical.register
+def _(m: PressureStep, coils: Sequence[str]) -> Canonical:
+    names, volts = _voltage_columns(m, coils, len(m.t))
+    flow = [repr(float(m.flow))] * len(m.t)
+    return ["t_s", "dp_Pa", "flow_m3ps", *names], [_fmt(m.t), _fmt(m.dp), flow, *volts]
 
 
 def write_measurement(m: Measurement, path: str | Path, coil_names: Sequence[str]) -> Path:
@@ -756,20 +834,32 @@ def _volts(voltages: dict[str, float]) -> str:
     return ", ".join(f"{c} at {v:g} V" for c, v in voltages.items())
 
 
+@singledispatch
 def describe(m: Measurement) -> str:
     """One short line saying what `m` holds."""
-    match m:
-        case FlowCurve():
-            settings = len({tuple(row) for row in np.asarray(m.currents)})
-            return f"ΔP–flow, {_count(settings, 'current setting')}, {_count(len(m.flow), 'point')}"
-        case FieldCurve():
-            top = float(np.abs(m.currents).max()) if np.size(m.currents) else 0.0
-            return f"|H| vs coil currents, {_count(len(m.h), 'point')}, |I| ≤ {top:g} A"
-        case CurrentStep():
-            others = {c: v for c, v in m.voltages.items() if c != m.coil}
-            also = f" (with {_volts(others)})" if others else ""
-            v = m.voltages.get(m.coil, 0.0)
-            return f"current step of coil {m.coil} at {v:g} V{also}, {_count(len(m.t), 'sample')}, {_span(m.t)}"
-        case PressureStep():
-            return f"ΔP step at {m.flow * 1000:g} L/s, {_volts(m.voltages)}, {_count(len(m.t), 'sample')}, {_span(m.t)}"
     raise TypeError(f"not a measurement: {type(m).__name__}")
+
+
+@describe.register
+def _(m: FlowCurve) -> str:
+    settings = len({tuple(row) for row in np.asarray(m.currents)})
+    return f"ΔP–flow, {_count(settings, 'current setting')}, {_count(len(m.flow), 'point')}"
+
+
+@describe.register
+def _(m: FieldCurve) -> str:
+    top = float(np.abs(m.currents).max()) if np.size(m.currents) else 0.0
+    return f"|H| vs coil currents, {_count(len(m.h), 'point')}, |I| ≤ {top:g} A"
+
+
+@describe.register
+def _(m: CurrentStep) -> str:
+    others = {c: v for c, v in m.voltages.items() if c != m.coil}
+    also = f" (with {_volts(others)})" if others else ""
+    v = m.voltages.get(m.coil, 0.0)
+    return f"current step of coil {m.coil} at {v:g} V{also}, {_count(len(m.t), 'sample')}, {_span(m.t)}"
+
+
+@describe.register
+def _(m: PressureStep) -> str:
+    return f"ΔP step at {m.flow * 1000:g} L/s, {_volts(m.voltages)}, {_count(len(m.t), 'sample')}, {_span(m.t)}"

@@ -12,10 +12,8 @@ import yaml
 from ..io.files import atomic_write_text
 from .effects import EFFECTS
 from .fit import ModelFit, Reconciliation
-from .measured import describe
+from .measured import Measurement, describe
 from .residuals import Gap, observed
-
-UNITS = {"dp_flow": ("bar", 1e-5), "dp_step": ("bar", 1e-5), "current_step": ("A", 1.0), "field": ("kA/m", 1e-3)}
 
 
 def _num(x: float) -> float | None:
@@ -23,9 +21,10 @@ def _num(x: float) -> float | None:
     return x if math.isfinite(x) else None
 
 
-def _gap(g: Gap, kind: str) -> dict:
-    unit, scale = UNITS[kind]
-    return {"rms": _num(g.rms * scale), "max": _num(g.max_abs * scale), "unit": unit,
+def _gap(g: Gap, m: Measurement) -> dict:
+    """`g` in `m`'s display unit."""
+    scale = m.scale
+    return {"rms": _num(g.rms * scale), "max": _num(g.max_abs * scale), "unit": m.unit,
             "normalised_rms": _num(g.normalised), "runs_z": _num(g.runs_z)}
 
 
@@ -64,8 +63,8 @@ def summary(rec: Reconciliation) -> dict:
         "gap_before": _num(rec.baseline.gap),
         "gap_after": _num(rec.final.gap),
         "measurements": [
-            {"file": m.label, "kind": m.kind, "what": describe(m), "noise": _num(s * UNITS[m.kind][1]),
-             "unit": UNITS[m.kind][0], "before": _gap(b.gap, m.kind), "after": _gap(a.gap, m.kind)}
+            {"file": m.label, "kind": m.kind, "what": describe(m), "noise": _num(s * m.scale),
+             "unit": m.unit, "before": _gap(b.gap, m), "after": _gap(a.gap, m)}
             for m, s, b, a in zip(rec.measurements, rec.noise, rec.baseline.datasets, rec.final.datasets,
                                   strict=True)
         ],
@@ -93,7 +92,7 @@ def _region_gaps(rec: Reconciliation) -> list[dict]:
     for r in rec.baseline.regions:
         k = labels.index(r.measurement)
         m, rows = rec.measurements[k], list(r.rows)
-        unit, scale = UNITS[m.kind]
+        unit, scale = m.unit, m.scale
         y = observed(m)[rows]
         entry = {"region": r.describe(), "unit": unit}
         for name, fit in (("before", rec.baseline), ("after", rec.final)):
@@ -121,6 +120,7 @@ def reconciled_config(rec: Reconciliation, data_files: list[str]) -> dict:
 
 
 def write_config(raw: dict, path: str | Path) -> Path:
+    """Write the config `raw` as YAML to `path`, with a header line saying where it came from."""
     text = "# written by mrvalve reconcile: the config with the named effects switched on\n"
     text += yaml.safe_dump(_plain(raw), sort_keys=False, allow_unicode=True, width=100)
     return atomic_write_text(Path(path), text)

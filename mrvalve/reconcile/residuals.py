@@ -16,10 +16,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import singledispatch
 
 import numpy as np
 
-from .measured import CurrentStep, FieldCurve, FlowCurve, Measurement, PressureStep
+from .measured import FieldCurve, FlowCurve, Measurement, Step
 
 Z_SYSTEMATIC = 4.0
 MAD_SCALE = 1.4826
@@ -41,38 +42,59 @@ def noise_level(x: np.ndarray, y: np.ndarray) -> float:
     return float(MAD_SCALE * np.median(np.abs(deviation) / factor)) if len(deviation) else math.nan
 
 
+@singledispatch
 def _groups(m: Measurement) -> list[np.ndarray]:
     """Row indices of each series of a measurement, in the order of its x."""
-    if isinstance(m, FlowCurve | FieldCurve):
-        _, index = np.unique(m.currents if isinstance(m, FlowCurve) else _others(m), axis=0, return_inverse=True)
-        x = abscissa(m)
-        return [rows[np.argsort(x[rows], kind="stable")]
-                for rows in (np.nonzero(index.ravel() == k)[0] for k in range(index.max() + 1))]
+    raise TypeError(f"not a measurement: {type(m).__name__}")
+
+
+@_groups.register
+def _(m: Step) -> list[np.ndarray]:
     return [np.arange(len(m.t))]
 
 
-def _others(m: FieldCurve) -> np.ndarray:
-    """A field curve's rows grouped by the currents of every coil but the one that varies most."""
-    varying = int(np.argmax(np.ptp(m.currents, axis=0)))
-    return np.delete(m.currents, varying, axis=1)
+@_groups.register
+def _(m: FlowCurve) -> list[np.ndarray]:
+    return _series_by(m, m.currents)
 
 
+@_groups.register
+def _(m: FieldCurve) -> list[np.ndarray]:
+    return _series_by(m, np.delete(m.currents, m.varied, axis=1))  # the currents of every other coil
+
+
+def _series_by(m: FlowCurve | FieldCurve, setting: np.ndarray) -> list[np.ndarray]:
+    """Rows with equal `setting` rows, each series sorted by x."""
+    _, index = np.unique(setting, axis=0, return_inverse=True)
+    x = abscissa(m)
+    return [rows[np.argsort(x[rows], kind="stable")]
+            for rows in (np.nonzero(index.ravel() == k)[0] for k in range(index.max() + 1))]
+
+
+@singledispatch
 def abscissa(m: Measurement) -> np.ndarray:
     """The x of a measurement's points: flow (m³/s), time (s) or the most-varied coil current (A)."""
-    if isinstance(m, FlowCurve):
-        return m.flow
-    if isinstance(m, FieldCurve):
-        return m.currents[:, int(np.argmax(np.ptp(m.currents, axis=0)))]
+    raise TypeError(f"not a measurement: {type(m).__name__}")
+
+
+@abscissa.register
+def _(m: FlowCurve) -> np.ndarray:
+    return m.flow
+
+
+@abscissa.register
+def _(m: FieldCurve) -> np.ndarray:
+    return m.currents[:, m.varied]
+
+
+@abscissa.register
+def _(m: Step) -> np.ndarray:
     return m.t
 
 
 def observed(m: Measurement) -> np.ndarray:
     """The measured values (Pa, A or A/m)."""
-    if isinstance(m, FlowCurve | PressureStep):
-        return m.dp
-    if isinstance(m, CurrentStep):
-        return m.current
-    return m.h
+    return m.values
 
 
 def measurement_noise(m: Measurement) -> float:
@@ -114,6 +136,7 @@ class Gap:
 
 
 def gap(residual: np.ndarray, noise: float, order: np.ndarray | None = None) -> Gap:
+    """The `Gap` of model − data `residual` (its unit) at noise σ `noise`; `order` (by x) is the runs test's."""
     r = np.asarray(residual, dtype=float)
     if order is not None:
         r = r[order]
@@ -149,6 +172,7 @@ class Region:
     rows: tuple[int, ...] = ()  # indices of its points in the measurement
 
     def describe(self) -> str:
+        """One line: file, setting, span, how far off (%, and × slow/fast for steps), z and point count."""
         where = _span(self.quantity, self.lo, self.hi)
         setting = f"{self.setting}, " if self.setting else ""
         verdict = f"model {abs(self.relative) * 100:.3g} % {'high' if self.relative > 0 else 'low'}"
@@ -200,12 +224,16 @@ def _z(r: np.ndarray, noise: float) -> float:
     return float(np.mean(r) * math.sqrt(len(r)) / noise)
 
 
+@singledispatch
 def _bins(m: Measurement, x: np.ndarray) -> list[np.ndarray]:
     """Index sets (into the sorted series) of its regions: time decades for steps, thirds of the range otherwise."""
-    if isinstance(m, CurrentStep | PressureStep):
-        cut = np.searchsorted(x, STEP_EDGES[1:-1], side="left")
-        return [np.arange(a, b) for a, b in zip(np.r_[0, cut], np.r_[cut, len(x)], strict=True) if b > a]
     return [part for part in np.array_split(np.arange(len(x)), min(3, max(1, len(x) // 2))) if len(part)]
+
+
+@_bins.register
+def _(m: Step, x: np.ndarray) -> list[np.ndarray]:
+    cut = np.searchsorted(x, STEP_EDGES[1:-1], side="left")
+    return [np.arange(a, b) for a, b in zip(np.r_[0, cut], np.r_[cut, len(x)], strict=True) if b > a]
 
 
 def _region(m, x, y, residual, model, noise, rows, setting, coil_names) -> Region:
@@ -219,13 +247,20 @@ def _region(m, x, y, residual, model, noise, rows, setting, coil_names) -> Regio
         n=len(rows),
         relative=float(np.mean(residual[rows]) / scale),
         z=_z(residual[rows], noise),
-        timing=_timing(m, rows, model) if isinstance(m, CurrentStep | PressureStep) else math.nan,
+        timing=_timing(m, rows, model),
         rows=tuple(int(i) for i in rows),
     )
 
 
+@singledispatch
 def _timing(m: Measurement, rows: np.ndarray, model: np.ndarray) -> float:
-    """Median of (time the model needs to reach the data's value) / (time the data needed), within `rows`."""
+    """Median of (time the model needs to reach the data's value) / (time the data needed), within `rows`;
+    nan but for steps."""
+    return math.nan
+
+
+@_timing.register
+def _(m: Step, rows: np.ndarray, model: np.ndarray) -> float:
     y = observed(m)
     start, end = float(model[0]), float(model[-1])
     if end == start:
@@ -243,18 +278,36 @@ def _timing(m: Measurement, rows: np.ndarray, model: np.ndarray) -> float:
     return float(np.median(t_model / m.t[rows][ok]))
 
 
+@singledispatch
 def _quantity(m: Measurement, coil_names: tuple[str, ...]) -> str:
-    if isinstance(m, FlowCurve):
-        return "flow"
-    if isinstance(m, FieldCurve):
-        return f"I_{coil_names[int(np.argmax(np.ptp(m.currents, axis=0)))]}"
+    """The name of a measurement's x: "flow", "t" or "I_<coil>"."""
+    raise TypeError(f"not a measurement: {type(m).__name__}")
+
+
+@_quantity.register
+def _(m: FlowCurve, coil_names: tuple[str, ...]) -> str:
+    return "flow"
+
+
+@_quantity.register
+def _(m: FieldCurve, coil_names: tuple[str, ...]) -> str:
+    return f"I_{coil_names[m.varied]}"
+
+
+@_quantity.register
+def _(m: Step, coil_names: tuple[str, ...]) -> str:
     return "t"
 
 
+@singledispatch
 def _setting(m: Measurement, rows: np.ndarray, coil_names: tuple[str, ...]) -> str:
-    if isinstance(m, FlowCurve):
-        currents = m.currents[rows[0]]
-        if not np.any(currents):
-            return "off state"
-        return ", ".join(f"I_{n} = {i:.3g} A" for n, i in zip(coil_names, currents, strict=True) if i)
+    """What a series is taken at ("" for a measurement of one series)."""
     return ""
+
+
+@_setting.register
+def _(m: FlowCurve, rows: np.ndarray, coil_names: tuple[str, ...]) -> str:
+    currents = m.currents[rows[0]]
+    if not np.any(currents):
+        return "off state"
+    return ", ".join(f"I_{n} = {i:.3g} A" for n, i in zip(coil_names, currents, strict=True) if i)

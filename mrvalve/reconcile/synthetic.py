@@ -13,6 +13,7 @@ from __future__ import annotations
 import copy
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
+from functools import singledispatch
 
 import numpy as np
 
@@ -21,9 +22,7 @@ from ..evaluation.spec import LPS, eval_spec
 from ..io.config import design_from_dict, load_design
 from .effects import EFFECTS
 from .forward import Forward
-from .measured import CurrentStep, FieldCurve, FlowCurve, Measurement, PressureStep
-
-KINDS = ("dp_flow", "current_step", "field", "dp_step")
+from .measured import KINDS, CurrentStep, FieldCurve, FlowCurve, Measurement, PressureStep
 
 # Strengths a hidden effect is drawn from: clearly present, within what real valves show.
 PLAUSIBLE: dict[str, dict[str, tuple[float, float]]] = {
@@ -67,7 +66,7 @@ def campaign(design: Design, kinds: Sequence[str] = KINDS, duration: float = 0.5
     supplied = {c.name: c.supply_voltage for c in coils if c.supply_voltage}
     t = np.unique(np.concatenate([np.geomspace(2e-4, duration, samples // 2), np.linspace(0, duration, samples // 2)]))
     out: list[Measurement] = []
-    if "dp_flow" in kinds:
+    if FlowCurve.kind in kinds:
         states = [np.zeros(n)] + [np.where(np.arange(n) == k, level * on, 0.0) for k in range(n) for level in (0.5, 1)]
         if n > 1:
             states.append(on)
@@ -75,14 +74,14 @@ def campaign(design: Design, kinds: Sequence[str] = KINDS, duration: float = 0.5
         currents = np.vstack([np.tile(s, (len(q), 1)) for s in states])
         flow = np.tile(q, len(states))
         out.append(FlowCurve("dp_flow.csv", flow, np.zeros(len(flow)), currents, _lines(len(flow))))
-    if "current_step" in kinds:
+    if CurrentStep.kind in kinds:
         for name, volts in supplied.items():
             out.append(CurrentStep(f"step_{name}.csv", t, np.zeros(len(t)), name, {name: volts}, _lines(len(t))))
-    if "field" in kinds:
+    if FieldCurve.kind in kinds:
         rows = [np.where(np.arange(n) == k, s * on, 0.0) for k in range(n) for s in np.linspace(0.0, 1.0, 9)]
         currents = np.array(rows)
         out.append(FieldCurve("field.csv", currents, np.zeros(len(currents)), _lines(len(currents))))
-    if "dp_step" in kinds and supplied:
+    if PressureStep.kind in kinds and supplied:
         flow = eval_spec(design).hydraulics.response_flow
         out.append(PressureStep("dp_step.csv", t, np.zeros(len(t)), flow, dict(supplied), _lines(len(t))))
     return tuple(out)
@@ -116,12 +115,15 @@ def synthesise(
     return tuple(out)
 
 
+@singledispatch
 def _with_values(m: Measurement, y: np.ndarray) -> Measurement:
-    if isinstance(m, FlowCurve | PressureStep):
-        return replace(m, dp=y)
-    if isinstance(m, CurrentStep):
-        return replace(m, current=y)
-    return replace(m, h=np.maximum(y, 0.0))
+    """`m` with the measured values `y` (its SI unit)."""
+    return replace(m, **{m.values_field: y})
+
+
+@_with_values.register
+def _(m: FieldCurve, y: np.ndarray) -> Measurement:
+    return replace(m, h=np.maximum(y, 0.0))  # a magnitude
 
 
 def with_linear_steel(design: Design, mu_r: float = 1500.0) -> Design:
@@ -138,8 +140,8 @@ def with_linear_steel(design: Design, mu_r: float = 1500.0) -> Design:
     return design_from_dict(raw, f"{design.source} (linear steel)")
 
 
-STATIC = ("dp_flow",)
-STEPS = ("current_step", "dp_step")
+STATIC = (FlowCurve.kind,)
+STEPS = (CurrentStep.kind, PressureStep.kind)
 HIDDEN_EFFECT_CASES: dict[str, tuple[str, tuple[str, ...]]] = {
     # effect id → (valve config, or "linear": the original valve with linear steel; measurement kinds)
     "shear_thinning": ("configs/original_single_coil.yaml", STATIC),
@@ -147,19 +149,19 @@ HIDDEN_EFFECT_CASES: dict[str, tuple[str, tuple[str, ...]]] = {
     "yield_stress_scale": ("configs/original_single_coil.yaml", STATIC),
     "flow_field_loss": ("configs/original_single_coil.yaml", STATIC),
     "friction_offset": ("configs/original_single_coil.yaml", STATIC),
-    "core_saturation": ("linear", ("dp_flow", "field")),
+    "core_saturation": ("linear", (FlowCurve.kind, FieldCurve.kind)),
     "eddy_currents": ("configs/original_single_coil.yaml", STEPS),
-    "coil_heating": ("configs/dual_coil_051.yaml", ("current_step",)),  # two coils tell heating from a source R
-    "source_resistance": ("configs/dual_coil_051.yaml", ("current_step",)),
+    "coil_heating": ("configs/dual_coil_051.yaml", (CurrentStep.kind,)),  # two coils tell heating from a source R
+    "source_resistance": ("configs/dual_coil_051.yaml", (CurrentStep.kind,)),
     "fluid_compressibility": ("configs/original_single_coil.yaml", STEPS),
     "chain_formation": ("configs/original_single_coil.yaml", STEPS),
 }
 """Which valve and which rig tests reveal each effect: the campaigns of the hidden-effect tests and benchmark."""
 
 NULL_CASES: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("configs/original_single_coil.yaml", ("dp_flow", "field", "current_step", "dp_step")),
-    ("configs/dual_coil_051.yaml", ("dp_flow", "current_step")),
-    ("linear", ("dp_flow", "field")),
+    ("configs/original_single_coil.yaml", (FlowCurve.kind, FieldCurve.kind, CurrentStep.kind, PressureStep.kind)),
+    ("configs/dual_coil_051.yaml", (FlowCurve.kind, CurrentStep.kind)),
+    ("linear", (FlowCurve.kind, FieldCurve.kind)),
 )
 
 

@@ -15,11 +15,12 @@ from typing import Any
 
 from ..errors import MrvalveError
 from ..evaluation.evaluate import evaluate
-from ..evaluation.report import evaluation_summary
+from ..evaluation.figures import figure_columns
 from ..io.config import design_from_dict
 from ..io.keypath import set_key
 from ..solve import point_solver
-from ..tables.table import build_table, load_table, save_table
+from ..tables.build import build_table
+from ..tables.store import cached_table
 
 
 @dataclass(frozen=True)
@@ -61,46 +62,15 @@ def evaluate_point(raw: dict, params: dict[str, Any], cache_dir: str | Path | No
     except (TypeError, ValueError) as exc:  # a swept value of the wrong shape, e.g. a mapping for a number
         return PointResult(params=params, error=f"cannot build the design from {params}: {exc}")
     try:
-        table, cached = _table(design, cache_dir)
-        data = evaluation_summary(evaluate(design, table))
+        table, cached = cached_table(design, cache_dir, lambda: build_table(design, point_solver(design)))
+        evaluation = evaluate(design, table)
     except MrvalveError as exc:
         return PointResult(params=params, error=str(exc), magnetics_hash=design.magnetics_hash)
     return PointResult(
         params=params,
-        figures=flatten_figures(data),
-        feasible=bool(data["feasible"]),
-        score=float(data["score"]),
+        figures=figure_columns(evaluation),
+        feasible=bool(evaluation.feasible),
+        score=float(evaluation.score),
         magnetics_hash=design.magnetics_hash,
         table_cached=cached,
     )
-
-
-def _table(design, cache_dir):
-    if cache_dir is None:
-        return build_table(design, point_solver(design)), False
-    folder = Path(cache_dir) / "tables" / design.magnetics_hash[:20]
-    if (folder / "table.json").exists():
-        return load_table(folder), True
-    table = build_table(design, point_solver(design))
-    save_table(table, folder)
-    return table, False
-
-
-def flatten_figures(data: dict[str, Any]) -> dict[str, float | None]:
-    """The evaluator's scalar figures as flat columns (config units: bar, kA/m, W, ms, L/s)."""
-    out: dict[str, float | None] = {}
-    for name, s in data["states"].items():
-        out[f"{name}.gap_H_kApm"] = s["gap_H_active_kApm"]
-        out[f"{name}.blocking_dp_bar"] = s["blocking_dp_bar"]
-        out[f"{name}.dp_max_flow_bar"] = s["dp_bar"][-1]
-        out[f"{name}.power_W"] = s["power_W"]
-        out[f"{name}.field_saturation_flow_lps"] = s["field_saturation_flow_lps"]
-    for name, r in data["responses"].items():
-        for key, value in r.items():
-            if key != "voltages_V":
-                out[f"step_{name}.{key}"] = value
-    for k, r in enumerate(data["requirements"]):
-        out[f"req{k}.{r['kind']}.value"] = r["value"]
-        out[f"req{k}.{r['kind']}.margin"] = r["margin"]
-    out["gap_mm"] = data["annulus"]["gap_mm"]
-    return out

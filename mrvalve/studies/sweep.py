@@ -35,7 +35,9 @@ import yaml
 
 from ..design import config_hash, magnetics_hash
 from ..errors import MrvalveError
+from ..evaluation.figures import parse_column
 from ..io.files import atomic_write, atomic_write_text
+from ..tables.store import cache_folder, is_stored
 from ..version import __version__
 from .parallel import parallel_map
 from .point import PointResult, evaluate_point, with_params
@@ -174,7 +176,7 @@ def _phases(base: dict, todo: list[dict], cache: Path) -> tuple[list[dict], list
     seen: set[str] = set()
     for params in todo:
         key = magnetics_hash(with_params(base, params))
-        cached = (cache / "tables" / key[:20] / "table.json").exists()
+        cached = is_stored(cache_folder(cache, key))
         (rest if cached or key in seen else first).append(params)
         seen.add(key)
     return first, rest
@@ -271,8 +273,7 @@ def _best_header(plan: SweepPlan, row: pd.Series, params: dict, rank: int, feasi
 
 
 def _binding(row: pd.Series) -> str:
-    margins = {k: row[k] for k in row.index if k.startswith("req") and k.endswith(".margin")
-               and math.isfinite(row[k])}
+    margins = {k: row[k] for k in row.index if parse_column(k).part == "margin" and math.isfinite(row[k])}
     if not margins:
         return "unknown"
     key = min(margins, key=margins.get)

@@ -1,0 +1,13 @@
+"""Lookup tables of gap field and coil flux linkage / inductance over a grid of coil currents.
+
+`Table` (table.py) is the type and its interpolation, `build_table` (build.py)
+solves a design on its current grid (grid.py), and store.py reads and writes
+table folders and keeps the cache.
+"""
+
+from .build import build_table
+from .grid import current_axes
+from .store import cached_table, check_table, load_table, save_table
+from .table import Table
+
+__all__ = ["Table", "build_table", "cached_table", "check_table", "current_axes", "load_table", "save_table"]

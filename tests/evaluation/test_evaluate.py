@@ -16,23 +16,21 @@ from mrvalve.errors import ConfigError, MrvalveError
 from mrvalve.evaluation.evaluate import evaluate, gap_annulus
 from mrvalve.evaluation.spec import eval_spec
 from mrvalve.hydraulics.annulus import viscous_drop
-from mrvalve.io.config import design_from_dict, load_design
-from mrvalve.tables.table import load_table
+from mrvalve.io.config import design_from_dict
+from mrvalve.tables.store import load_table
 
 DUAL = str(shipped.CONFIGS / "dual_coil_051.yaml")
 WIDE = str(shipped.CONFIGS / "dual_coil_120.yaml")
 
 
 @pytest.fixture(scope="module")
-def dual():
-    design = load_design(DUAL)
-    return design, evaluate(design, load_table(str(shipped.RESULTS / "dual_coil_051")))
+def dual(dual_design, dual_evaluation):
+    return dual_design, dual_evaluation
 
 
 @pytest.fixture(scope="module")
-def wide():
-    design = load_design(WIDE)
-    return design, evaluate(design, load_table(str(shipped.RESULTS / "dual_coil_120")))
+def wide(wide_design, wide_table):
+    return wide_design, evaluate(wide_design, wide_table)
 
 
 def test_annulus_comes_from_the_geometry(dual):

@@ -6,13 +6,12 @@ import math
 
 import numpy as np
 import pytest
-import shipped
 from scipy.integrate import quad
 from scipy.linalg import expm
 
 from mrvalve.errors import MrvalveError
 from mrvalve.evaluation.response import StepResponse, along, step_response, time_constant
-from mrvalve.tables.table import Table, load_table
+from mrvalve.tables.table import Table
 
 LN20 = math.log(20.0)  # t95 / τ of a first-order lag
 
@@ -221,8 +220,8 @@ def test_along_evaluates_scalars_and_profiles():
 
 # -- the real valve -------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
-def valve():
-    return load_table(str(shipped.RESULTS / "dual_coil_051"))
+def valve(dual_table):
+    return dual_table
 
 
 @pytest.mark.parametrize(("coil", "other"), [("small", "large"), ("large", "small")])

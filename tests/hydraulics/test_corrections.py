@@ -16,7 +16,7 @@ from mrvalve.hydraulics.annulus import Annulus, pressure_drop, viscous_drop, wal
 from mrvalve.hydraulics.dynamics import first_order_lag, pressure_build_up
 from mrvalve.hydraulics.rheology import Viscosity, YieldStress
 from mrvalve.io.config import design_from_dict
-from mrvalve.tables.table import load_table
+from mrvalve.tables.store import load_table
 
 ANNULUS = Annulus(gap=0.5e-3, mean_radius=27e-3, length=50e-3)
 Z = np.linspace(0.0, 20e-3, 41)

@@ -47,13 +47,13 @@ H_ANY = np.full(Z.size, 1e5)
 
 MRF132 = YieldStress("carlson", phi=0.32)
 
-# DATA.md §2b, [CALC] table of Carlson's fit: H in kA/m, τy in kPa for φ = 0.32
+# docs/data_sources.md §2b, [CALC] table of Carlson's fit: H in kA/m, τy in kPa for φ = 0.32
 CARLSON_TAU_032 = [
     (0, 0.00), (20, 6.03), (40, 11.87), (60, 17.35), (80, 22.36), (100, 26.81), (150, 35.40),
     (200, 40.81), (250, 43.98), (300, 45.76), (400, 47.26), (500, 47.69), (700, 47.85), (1000, 47.86),
 ]  # fmt: skip
 
-# DATA.md §4: R = ΔPτ/ΔPη, the exact c, Yang's c and the ΔP error of Yang's formula
+# docs/data_sources.md §4: R = ΔPτ/ΔPη, the exact c, Yang's c and the ΔP error of Yang's formula
 C_TABLE_R = [0.01, 0.1, 1, 3, 10, 30, 100, 1000]
 C_TABLE_EXACT = [3.000, 2.976, 2.709, 2.503, 2.313, 2.193, 2.110, 2.036]
 C_TABLE_YANG = [3.066, 3.032, 2.784, 2.525, 2.270, 2.147, 2.094, 2.072]
@@ -76,7 +76,7 @@ def _exact_c(R: float) -> float:
 
 def test_carlson_constant_is_the_literature_value():
     assert CARLSON_K == 271700.0
-    # saturation C·K·φ^1.5239 at φ = 0.32: 47.9 kPa (DATA.md §2b), not 4.8 kPa
+    # saturation C·K·φ^1.5239 at φ = 0.32: 47.9 kPa (docs/data_sources.md §2b), not 4.8 kPa
     assert MRF132.saturation == pytest.approx(47.86e3, abs=20)
 
 
@@ -103,7 +103,7 @@ def test_scaled_to_saturate_at_40_kpa():
 
 
 def test_table_yield_stress_is_monotone_pchip():
-    # MRF-132DG datasheet spot points (DATA.md §2c) plus a plateau
+    # MRF-132DG datasheet spot points (docs/data_sources.md §2c) plus a plateau
     h_pts = (18e3, 46e3, 80e3, 200e3, 300e3)
     tau_pts = (4.64e3, 13.77e3, 23.47e3, 41e3, 45e3)
     ys = YieldStress("table", table_h=h_pts, table_tau=tau_pts, scale=1.0)
@@ -431,7 +431,7 @@ def test_realistic_profile_difference():
     The mean |H| nearly saturates τy, so one mean H overstates the field pressure by 40 %
     (the integral is 28.5 % below it, with the thesis' 40 kPa curve).
     """
-    from mrvalve.tables.table import load_table
+    from mrvalve.tables.store import load_table
 
     table = load_table(REPO / "results" / "dual_coil_051")
     z, h = table.profile("gap", [table.axes[0][-1], table.axes[1][-1]])

@@ -29,6 +29,7 @@ from mrvalve.magnetics import femm
 from mrvalve.magnetics.fd import prepare
 from mrvalve.magnetics.fields import b_at, locate
 from mrvalve.materials import MU0
+from mrvalve.solve import point_solver, solve_design
 
 ROOT = shipped.ROOT
 TESTS = shipped.ROOT / "tests"  # where femm_fake.py lives, for the fake executables
@@ -66,8 +67,8 @@ EXPLICIT = {
 
 
 @pytest.fixture(scope="module")
-def dual():
-    return load_design(ROOT / "configs" / "dual_coil_051.yaml")
+def dual(dual_design):
+    return dual_design
 
 
 @pytest.fixture(scope="module")
@@ -79,7 +80,15 @@ def _render(design, tmp_path, currents=None, **option_kw):
     currents = with_currents(design, {}) if currents is None else currents
     results = (tmp_path / "results.txt").as_posix()
     options = femm.FemmOptions(**option_kw)
-    return femm.render_lua(design, currents, results, options=options), results
+    script = femm.render_lua(design.geometry, design.materials, currents, results, grid=design.settings.grid,
+                             options=options)
+    return script, results
+
+
+def _solve(design, overrides=None, **kw):
+    """`solve_femm` at the design's operating currents with per-coil `overrides` (A)."""
+    currents = with_currents(design, overrides or {})
+    return femm.solve_femm(design.geometry, design.materials, currents, grid=design.settings.grid, **kw)
 
 
 def _run(design, tmp_path, field=None, currents=None, **option_kw):
@@ -479,13 +488,13 @@ def test_points_outside_the_mesh_come_back_as_nan(dual, tmp_path):
 # -- input mistakes ----------------------------------------------------------------------------------
 def test_render_refuses_wrong_currents_and_options(dual, tmp_path):
     with pytest.raises(MrvalveError, match="1 currents given for 2 coils"):
-        femm.render_lua(dual, [1.0], "r.txt")
+        femm.render_lua(dual.geometry, dual.materials, [1.0], "r.txt")
     with pytest.raises(MrvalveError, match="finite"):
-        femm.render_lua(dual, [1.0, math.nan], "r.txt")
+        femm.render_lua(dual.geometry, dual.materials, [1.0, math.nan], "r.txt")
     with pytest.raises(MrvalveError, match="boundary must be 'open' or 'box'"):
         femm.FemmOptions(boundary="kelvin")
-    with pytest.raises(MrvalveError, match="needs the materials"):
-        femm.render_lua(dual.geometry, [1.0, 1.0], "r.txt")
+    with pytest.raises(MrvalveError, match="is not among the materials given"):
+        femm.render_lua(dual.geometry, {}, [1.0, 1.0], "r.txt")
 
 
 def test_features_below_femms_node_tolerance_are_refused():
@@ -495,7 +504,7 @@ def test_features_below_femms_node_tolerance_are_refused():
     ]}, "coils": [], "probes": [{"name": "p", "r": 10.5, "z": [-18, 18]}]}
     design = design_from_dict(cfg)
     with pytest.raises(MrvalveError, match="closer than FEMM's node tolerance"):
-        femm.render_lua(design, [], "r.txt")
+        femm.render_lua(design.geometry, design.materials, [], "r.txt", grid=design.settings.grid)
 
 
 # -- finding FEMM ----------------------------------------------------------------------------------
@@ -506,7 +515,7 @@ def _executable(path: Path, body: str) -> Path:
 
 
 def test_no_femm_found_says_what_was_looked_for(monkeypatch, tmp_path):
-    monkeypatch.setattr(femm, "_pyfemm_importable", lambda: False)
+    monkeypatch.setattr(femm.run, "_pyfemm_importable", lambda: False)
     with pytest.raises(MrvalveError) as info:
         femm.find_femm({"PATH": str(tmp_path)})
     message = str(info.value)
@@ -516,7 +525,7 @@ def test_no_femm_found_says_what_was_looked_for(monkeypatch, tmp_path):
 
 @posix_only
 def test_finder_takes_the_environment_variable_then_femmcli(monkeypatch, tmp_path):
-    monkeypatch.setattr(femm, "_pyfemm_importable", lambda: False)
+    monkeypatch.setattr(femm.run, "_pyfemm_importable", lambda: False)
     with pytest.raises(MrvalveError, match="is not a file"):
         femm.find_femm({"MRVALVE_FEMM": str(tmp_path / "nowhere" / "femm.exe")})
     exe = tmp_path / "femm.exe"
@@ -535,7 +544,7 @@ def test_finder_takes_the_environment_variable_then_femmcli(monkeypatch, tmp_pat
 
 
 def test_pyfemm_runs_the_script_through_dofile(monkeypatch, tmp_path):
-    monkeypatch.setattr(femm, "_pyfemm_importable", lambda: True)
+    monkeypatch.setattr(femm.run, "_pyfemm_importable", lambda: True)
     found = femm.find_femm({"PATH": str(tmp_path)})
     cmd = found.command(tmp_path / "valve.lua")
     assert found.kind == "pyfemm" and cmd[:2] == [sys.executable, "-c"]
@@ -547,7 +556,6 @@ def test_pyfemm_runs_the_script_through_dofile(monkeypatch, tmp_path):
 # -- the runner with a fake FEMM executable ----------------------------------------------------------
 FAKE_FEMM = """
 import os, subprocess, sys, time
-import shipped
 script = next(a.split("=", 1)[1] for a in sys.argv[1:] if a.lower().startswith(("-lua-script=", "--lua-script=")))
 mode = os.environ.get("FAKE_FEMM_MODE", "ok")
 if mode == "hang":  # as FEMM behind a modal dialog, with a child of its own (like wine's)
@@ -576,7 +584,7 @@ def fake_femm(tmp_path, monkeypatch):
     monkeypatch.setenv("MRVALVE_FEMM", str(exe))
     monkeypatch.setenv("FAKE_FEMM_TESTS", str(TESTS))
     monkeypatch.setenv("TMPDIR", str(tmp_path))
-    monkeypatch.setattr(femm.tempfile, "tempdir", None)
+    monkeypatch.setattr(femm.run.tempfile, "tempdir", None)
     return exe
 
 
@@ -587,14 +595,24 @@ def _workdirs(tmp_path):
 def test_solve_femm_through_a_fake_femm_executable(dual, fake_femm, tmp_path):
     found = femm.find_femm()
     assert (found.kind, found.executable) == ("femm", str(fake_femm))
-    sol = femm.solve_femm(dual, timeout_s=120)
+    sol = _solve(dual, timeout_s=120)
     assert sol.solver.backend == "femm" and sol.solver.wall_time > 0
     assert sol.coil_names == ("small", "large")
     assert np.allclose(sol.currents, with_currents(dual, {}))
     assert sol.probe("gap").mean_h > 0 and len(sol.saturation) == 4
     assert _workdirs(tmp_path) == []  # the run's folder is removed after a good run
-    overrides = femm.solve_femm(dual, {"small": 0.0}, timeout_s=120)
+    overrides = _solve(dual, {"small": 0.0}, timeout_s=120)
     assert overrides.currents[0] == 0.0
+
+
+def test_solve_design_resolves_the_currents_for_the_femm_backend(dual, fake_femm, tmp_path):
+    """`solve_design` and `point_solver` hand FEMM the design's currents, with overrides."""
+    sol = solve_design(dual, {"small": 0.0}, backend="femm")
+    assert sol.solver.backend == "femm"
+    assert np.allclose(sol.currents, with_currents(dual, {"small": 0.0}), rtol=1e-9, atol=0)
+    point = point_solver(dual, "femm")([0.25, -0.5], None)
+    assert np.allclose(point.currents, [0.25, -0.5], rtol=1e-9, atol=0)
+    assert _workdirs(tmp_path) == []
 
 
 def _alive(pid: int) -> bool:
@@ -612,7 +630,7 @@ def test_runner_kills_a_hanging_femm_and_its_children(dual, fake_femm, tmp_path,
     monkeypatch.setenv("FAKE_FEMM_PIDS", str(pids))
     t0 = time.perf_counter()
     with pytest.raises(MrvalveError, match=r"did not finish within 3 s and was killed") as info:
-        femm.solve_femm(dual, timeout_s=3)
+        _solve(dual, timeout_s=3)
     assert time.perf_counter() - t0 < 30
     (workdir,) = _workdirs(tmp_path)
     assert str(workdir) in str(info.value) and (workdir / "valve.lua").is_file()
@@ -626,7 +644,7 @@ def test_runner_kills_a_hanging_femm_and_its_children(dual, fake_femm, tmp_path,
 def test_runner_detects_results_without_the_sentinel(dual, fake_femm, tmp_path, monkeypatch):
     monkeypatch.setenv("FAKE_FEMM_MODE", "truncate")
     with pytest.raises(MrvalveError, match="without its 'END mrvalve' line") as info:
-        femm.solve_femm(dual, timeout_s=120)
+        _solve(dual, timeout_s=120)
     (workdir,) = _workdirs(tmp_path)
     assert str(workdir) in str(info.value)
 
@@ -634,7 +652,7 @@ def test_runner_detects_results_without_the_sentinel(dual, fake_femm, tmp_path, 
 def test_runner_reports_a_femm_that_wrote_nothing(dual, fake_femm, monkeypatch):
     monkeypatch.setenv("FAKE_FEMM_MODE", "crash")
     with pytest.raises(MrvalveError, match=r"exited with code 1 without writing its results: .*nil value"):
-        femm.solve_femm(dual, timeout_s=120)
+        _solve(dual, timeout_s=120)
 
 
 # -- real FEMM, where there is one -----------------------------------------------------------------
@@ -647,8 +665,8 @@ def test_real_femm_agrees_with_the_built_in_solver(dual):
     if "FAKE_FEMM_TESTS" in os.environ:
         pytest.skip("MRVALVE_FEMM points at the test suite's fake FEMM")
     currents = with_currents(dual, {})
-    got = femm.solve_femm(dual, currents, timeout_s=900, install=install,
-                          options=femm.FemmOptions(boundary="box"))
+    got = femm.solve_femm(dual.geometry, dual.materials, currents, grid=dual.settings.grid, timeout_s=900,
+                          install=install, options=femm.FemmOptions(boundary="box"))
     ref = prepare(dual.geometry, dual.materials, dual.settings).solve(currents)
     assert got.probe("gap").mean_h == pytest.approx(ref.probe("gap").mean_h, rel=0.05)
     assert np.allclose(got.flux_linkage, ref.flux_linkage, rtol=0.05)

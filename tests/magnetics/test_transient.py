@@ -10,14 +10,13 @@ import math
 
 import numpy as np
 import pytest
-import shipped
 from scipy.linalg import expm
 from scipy.optimize import brentq
 from scipy.special import jn_zeros
 
 from mrvalve.errors import MrvalveError
 from mrvalve.evaluation.transient import eddy_current_model, transient_step_response
-from mrvalve.io.config import design_from_dict, load_design
+from mrvalve.io.config import design_from_dict
 from mrvalve.io.transient_csv import write_csv
 from mrvalve.magnetics.discretise import eddy_mass
 from mrvalve.magnetics.fd import FdSettings
@@ -28,8 +27,8 @@ FLUID = {"yield_stress": {"model": "carlson", "phi": 0.32}}
 
 
 @pytest.fixture(scope="module")
-def dual():
-    return load_design(str(shipped.CONFIGS / "dual_coil_051.yaml"))
+def dual(dual_design):
+    return dual_design
 
 
 @pytest.fixture(scope="module")

@@ -15,8 +15,8 @@ ORIGINAL = str(shipped.CONFIGS / "original_single_coil.yaml")
 
 
 @pytest.fixture(scope="module")
-def dual():
-    return load_design(DUAL)
+def dual(dual_design):
+    return dual_design
 
 
 def _solve(design, currents, grid=None):

@@ -11,7 +11,7 @@ from mrvalve.io.config import load_design
 from mrvalve.reconcile.forward import Forward
 from mrvalve.reconcile.measured import CurrentStep, FlowCurve
 from mrvalve.reconcile.residuals import measurement_noise, noise_level, runs_z, systematic_regions
-from mrvalve.tables.table import load_table
+from mrvalve.tables.store import load_table
 
 
 def test_noise_level_of_a_smooth_signal_with_white_noise():

@@ -31,13 +31,14 @@ import yaml
 
 from mrvalve.errors import ConfigError
 from mrvalve.io.config import load_design
-from mrvalve.studies.optimise.report import summary_text
-from mrvalve.studies.optimise.search import (
+from mrvalve.plots.optimise import write_optimisation_figures
+from mrvalve.studies.optimise import (
     coils_for,
     de_settings,
     dominates,
     load_study,
     run_optimisation,
+    summary_text,
     table_currents,
 )
 from mrvalve.studies.point import evaluate_point
@@ -130,6 +131,9 @@ def test_best_yaml_is_a_complete_config_that_reproduces_the_score(two_coils):
 
 def test_run_files(two_coils):
     out = Path(two_coils.out_dir)
+    assert set(two_coils.files) == {"best", "report", "report_json", "history"}
+    drawn = write_optimisation_figures(two_coils, out)  # the figures are the caller's (mrvalve optimise)
+    assert set(drawn.files) == {"best", "report", "report_json", "history", "convergence"}
     for name in ("best.yaml", "report.md", "report.json", "history.csv", "convergence.png"):
         assert (out / name).stat().st_size > 0, name
     rows = list(csv.DictReader((out / "history.csv").open(encoding="utf-8")))
@@ -185,6 +189,7 @@ def test_pareto_set_is_mutually_non_dominated(tmp_path):
     assert not any(dominates(a, b) for a in vectors for b in vectors)
     feasible = [(e.figures[columns[0]], -e.figures[columns[1]]) for e in r.evaluations if e.feasible]
     assert all(not any(dominates(f, v) for f in feasible) for v in vectors)  # nothing evaluated beats them
+    write_optimisation_figures(r, tmp_path / "out")
     assert (tmp_path / "out" / "pareto.png").stat().st_size > 0
     assert "## Pareto set" in (tmp_path / "out" / "report.md").read_text(encoding="utf-8")
 

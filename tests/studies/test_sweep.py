@@ -25,7 +25,7 @@ from mrvalve.io.yamlsource import parse_yaml
 from mrvalve.plots.sweep import sweep_plot
 from mrvalve.studies.sweep import pareto_front, run_sweep, select_best
 from mrvalve.studies.sweepspec import expand, load_sweep, parse_sweep, point_id
-from mrvalve.tables.table import load_table
+from mrvalve.tables.store import load_table
 
 DUAL = shipped.DUAL
 SMALL_GRID = {"currents": {"small": {"min": -0.15, "max": 0.65, "steps": 4},

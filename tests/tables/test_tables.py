@@ -15,7 +15,9 @@ from mrvalve.cli import app
 from mrvalve.errors import MrvalveError
 from mrvalve.io.config import design_from_dict, load_design
 from mrvalve.magnetics.fd import prepare
-from mrvalve.tables.table import build_table, compare_tables, current_axes, load_table, save_table, serpentine
+from mrvalve.tables.build import build_table, serpentine
+from mrvalve.tables.grid import current_axes
+from mrvalve.tables.store import compare_tables, load_table, save_table
 
 DUAL = str(shipped.CONFIGS / "dual_coil_051.yaml")
 

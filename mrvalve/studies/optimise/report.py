@@ -1,4 +1,6 @@
-"""The files of an optimisation run: best.yaml, report.md, report.json, history.csv and the plots.
+"""The files of an optimisation run: best.yaml, report.md, report.json and history.csv.
+
+The figures (convergence.png, pareto.png) are `mrvalve.plots.optimise`.
 
 Figures are in config units: mm, ms, kA/m, bar, W. Margins are relative
 (+0.05 = 5 % headroom).
@@ -15,14 +17,12 @@ from typing import Any
 
 import yaml
 
-from ...plots.field import pyplot
-from .search import OptimisationResult, Study, best_config
-
-_METHOD = {"differential_evolution": "differential evolution (scipy)", "nsga2": "NSGA-II (pymoo)"}
+from .result import CONVERGED_WITHIN, METHOD_NAMES, OptimisationResult
+from .study import Study, best_config
 
 
 def write_outputs(result: OptimisationResult, study: Study, out_dir: str | Path) -> OptimisationResult:
-    """Write every file of the run into `out_dir`; returns the result with their paths in `files`."""
+    """Write the run's files into `out_dir`; returns the result with their paths in `files`."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     files = {
@@ -31,10 +31,7 @@ def write_outputs(result: OptimisationResult, study: Study, out_dir: str | Path)
         "report_json": _write(out / "report.json", json.dumps(report_data(result, study), indent=1,
                                                               default=_json_default, allow_nan=False)),
         "history": _write_history(out / "history.csv", result, study),
-        "convergence": convergence_plot(result, out / "convergence.png"),
     }
-    if study.spec.multi:
-        files["pareto"] = pareto_plot(result, study, out / "pareto.png")
     return dataclasses.replace(result, files={k: str(v) for k, v in files.items()})
 
 
@@ -79,8 +76,8 @@ def summary_text(result: OptimisationResult) -> str:
             lines.append(f"  {flag} {r['description'][:56]:<56} {r['value']:9.4g} {r['bound']:9.4g} {r['unit']:<5}"
                          f" {r['margin']:+7.1%}")
     lines.append("")
-    lines.append(f"{result.n_evaluations} evaluations in {result.wall_time:.1f} s; best score within 0.01 of its "
-                 f"final value after {result.converged_at or '–'}")
+    lines.append(f"{result.n_evaluations} evaluations in {result.wall_time:.1f} s; best score within "
+                 f"{CONVERGED_WITHIN:g} of its final value after {result.converged_at or '–'}")
     lines += [f"  {name}: {path}" for name, path in result.files.items()]
     return "\n".join(lines)
 
@@ -93,7 +90,7 @@ def best_yaml(result: OptimisationResult, study: Study) -> str:
     settings = ", ".join(f"{k} = {v}" for k, v in result.best_params.items())
     header = [
         f"# Best design of `mrvalve optimise {Path(study.source).name} --coils {study.coils}` "
-        f"(seed {result.seed}, {result.n_evaluations} evaluations, {_METHOD[result.method]}).",
+        f"(seed {result.seed}, {result.n_evaluations} evaluations, {METHOD_NAMES[result.method]}).",
         f"# {verdict(result)}",
         f"# Optimised: {settings}",
         "# tables.currents spans each coil's steady current as the optimiser evaluated it; raise the",
@@ -136,9 +133,9 @@ def report_markdown(result: OptimisationResult, study: Study) -> str:
     lines = [
         f"# Optimisation of {study.name} with {study.coils} coil{'s' if study.coils > 1 else ''}", "",
         f"- config: `{study.source}`",
-        f"- method: {_METHOD[result.method]}, seed {result.seed}, budget {result.budget} evaluations",
+        f"- method: {METHOD_NAMES[result.method]}, seed {result.seed}, budget {result.budget} evaluations",
         f"- evaluations: {result.n_evaluations} in {result.wall_time:.1f} s; best score within "
-        f"{0.01:g} of its final value after {result.converged_at or '–'}; first feasible design at "
+        f"{CONVERGED_WITHIN:g} of its final value after {result.converged_at or '–'}; first feasible design at "
         f"{result.first_feasible_at or '–'}",
         f"- objectives: {', '.join(f'{o.column} ({o.sense})' for o in study.spec.objectives)}",
         "", f"**{verdict(result)}**", "", "## Best design", "",
@@ -211,49 +208,3 @@ def _write_history(path: Path, result: OptimisationResult, study: Study) -> Path
 
 def _cell(x: float | None) -> str:
     return "" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.6g}"
-
-
-# -- plots ---------------------------------------------------------------------------------------
-def convergence_plot(result: OptimisationResult, path: Path) -> Path:
-    """Each evaluation's score (feasible / infeasible) and the best score so far, against evaluations."""
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for feasible, colour, label in ((True, "tab:green", "feasible"), (False, "0.6", "infeasible")):
-        pts = [(k, max(r.score, -1.0)) for k, r in enumerate(result.evaluations, 1)
-               if r.error is None and math.isfinite(r.score) and r.feasible == feasible]
-        if pts:
-            ax.scatter(*zip(*pts, strict=True), s=10, color=colour, label=label)
-    best = [(k, s) for k, s in result.history if math.isfinite(s)]
-    if best:
-        ax.step(*zip(*best, strict=True), where="post", color="tab:blue", label="best so far")
-    ax.axhline(0.0, color="k", lw=0.8, ls="--")
-    ax.set_xlabel("evaluation")
-    ax.set_ylabel("score (smallest margin; ≤ −1 at −1)")
-    ax.set_title(f"{_METHOD[result.method]}, {result.coils} coil(s): {'feasible' if result.feasible else 'infeasible'}")
-    ax.legend(loc="lower right")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
-
-
-def pareto_plot(result: OptimisationResult, study: Study, path: Path) -> Path:
-    """The first two objectives of every feasible evaluation, with the Pareto set marked."""
-    plt = pyplot()
-    a, b = study.spec.objectives[:2]
-    fig, ax = plt.subplots(figsize=(6, 4.5))
-    pts = [(r.figures.get(a.column, r.score), r.figures.get(b.column, r.score)) for r in result.evaluations
-           if r.feasible and r.error is None]
-    pts = [(x, y) for x, y in pts if x is not None and y is not None]
-    if pts:
-        ax.scatter(*zip(*pts, strict=True), s=10, color="0.6", label="feasible designs")
-    front = sorted((m.objectives[a.column], m.objectives[b.column]) for m in result.pareto)
-    if front:
-        ax.plot(*zip(*front, strict=True), "o-", color="tab:red", label="Pareto set")
-    ax.set_xlabel(f"{a.column} ({a.sense})")
-    ax.set_ylabel(f"{b.column} ({b.sense})")
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path

@@ -1,0 +1,150 @@
+"""The scalar figures of an evaluation as named columns: the one table of names, units and labels.
+
+Sweeps, the optimiser's objectives and constraints, and the trade-off plots
+all address a design's figures by column name. The names are made and read
+here, and nowhere else:
+
+- ``<state>.<quantity>_<unit>`` for each coil state (``all.blocking_dp_bar``);
+- ``step_<coil>.<quantity>_<unit>`` for each supply step (``step_small.current_t95_ms``);
+- ``req<k>.<kind>.value`` / ``req<k>.<kind>.margin`` for requirement k;
+- ``gap_mm`` for the design itself.
+
+Values are in the display units the names end with (bar, kA/m, W, L/s, ms, mm);
+None where a figure is not defined (a step that never reaches 95 %).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from ..units import BAR
+from .evaluate import CoilStep, Evaluation, StateResult
+
+UNITS = {"ms": "ms", "bar": "bar", "kApm": "kA/m", "W": "W", "lps": "L/s", "mm": "mm"}  # name suffix → unit
+SIGNALS = ("current", "field", "pressure")  # step signals with 63 % / 95 % times
+LEVELS = ("63", "95")
+_WORDS = {
+    "gap_H": "gap |H| over the poles",
+    "blocking_dp": "blocking ΔP",
+    "dp_max_flow": "ΔP at the largest flow",
+    "power": "power",
+    "field_saturation_flow": "flow where the field ΔP saturates",
+    "L_over_R": "L/R",
+}
+_COLUMN = re.compile(r"(?:(?P<scope>[^.]+)\.)?(?P<body>[^.]+)")
+_REQUIREMENT = re.compile(r"req(?P<index>\d+)\.(?P<kind>[^.]+)\.(?P<part>value|margin)")
+_QUANTITY = re.compile(rf"(?P<name>.+)_(?P<unit>{'|'.join(UNITS)})")
+
+
+@dataclass(frozen=True)
+class Column:
+    """What a figure column holds: where (a state, a step, a requirement or the design), what, in which unit."""
+
+    name: str
+    scope: str  # "state", "step", "requirement" or "design"
+    where: str  # the state's name, the step's coil ("all" for all coils), the requirement's index, or ""
+    quantity: str  # e.g. "blocking_dp", "current_t95", a requirement kind
+    unit: str  # display unit ("" for margins and requirement values)
+    part: str = ""  # for requirements: "value" or "margin"
+
+    @property
+    def label(self) -> str:
+        """Readable axis label: ``all.blocking_dp_bar`` → ``all coils on: blocking ΔP (bar)``."""
+        times = re.fullmatch(rf"({'|'.join(SIGNALS)})_t({'|'.join(LEVELS)})", self.quantity)
+        text = (f"{times.group(1)} {times.group(2)} % time" if times
+                else _WORDS.get(self.quantity, self.quantity.replace("_", " ")))
+        if self.scope == "requirement":
+            text = f"requirement {self.where} ({self.quantity}): {self.part}"
+        return f"{_where(self)}{text}" + (f" ({self.unit})" if self.unit else "")
+
+
+def _where(column: Column) -> str:
+    if column.scope == "step":
+        return "step on all coils: " if column.where == "all" else f"step on the {column.where} coil: "
+    if column.scope == "state":
+        return {"off": "coils off: ", "all": "all coils on: "}.get(column.where, f"{column.where}: ")
+    return ""
+
+
+def parse_column(name: str) -> Column:
+    """The meaning of a figure column name (see the module docstring); a parameter column parses as
+    a design figure without a unit."""
+    req = _REQUIREMENT.fullmatch(name)
+    if req:
+        return Column(name, "requirement", req["index"], req["kind"], "", req["part"])
+    match = _COLUMN.fullmatch(name)
+    scope, body = (match["scope"] or "", match["body"]) if match else (name.rpartition(".")[0], name.rpartition(".")[2])
+    quantity = _QUANTITY.fullmatch(body)
+    what, unit = (quantity["name"], UNITS[quantity["unit"]]) if quantity else (body, "")
+    if not scope:
+        return Column(name, "design", "", what, unit)
+    if scope.startswith("step_"):
+        return Column(name, "step", scope.removeprefix("step_"), what, unit)
+    return Column(name, "state", scope, what, unit)
+
+
+def is_figure(name: str) -> bool:
+    """Whether a column name is an evaluator figure (it ends with a unit, or is a requirement's)."""
+    column = parse_column(name)
+    return column.scope == "requirement" or bool(column.unit)
+
+
+def requirement_margins(columns: Mapping[str, float | None]) -> list[tuple[int, float | None]]:
+    """(requirement index, relative margin) of every ``req<k>.<kind>.margin`` column, by index."""
+    out = []
+    for name, value in columns.items():
+        column = parse_column(name)
+        if column.scope == "requirement" and column.part == "margin":
+            out.append((int(column.where), value))
+    return sorted(out, key=lambda item: item[0])
+
+
+def state_column(state: str, quantity: str, unit: str) -> str:
+    """``<state>.<quantity>_<unit>``; `unit` is a key of `UNITS`."""
+    return f"{state}.{quantity}_{unit}"
+
+
+def step_column(step: str, quantity: str, unit: str = "ms") -> str:
+    """``step_<coil>.<quantity>_<unit>``."""
+    return f"step_{step}.{quantity}_{unit}"
+
+
+def figure_columns(ev: Evaluation) -> dict[str, float | None]:
+    """Every scalar figure of an evaluation as a flat column (display units), in a stable order."""
+    out: dict[str, float | None] = {}
+    for s in ev.states:
+        out.update(_state_figures(s))
+    for st in ev.steps:
+        out.update(_step_figures(st))
+    for k, r in enumerate(ev.requirements):
+        out[f"req{k}.{r.kind}.value"] = r.value
+        out[f"req{k}.{r.kind}.margin"] = r.margin
+    out["gap_mm"] = ev.annulus.gap * 1e3
+    return out
+
+
+def _state_figures(s: StateResult) -> dict[str, float]:
+    name = s.state.name
+    return {
+        state_column(name, "gap_H", "kApm"): s.gap_h_active / 1e3,
+        state_column(name, "blocking_dp", "bar"): s.blocking_dp / BAR,
+        state_column(name, "dp_max_flow", "bar"): float(s.dp.total[-1] / BAR),
+        state_column(name, "power", "W"): s.power,
+        state_column(name, "field_saturation_flow", "lps"): s.saturation_flow * 1e3,
+    }
+
+
+def _step_figures(st: CoilStep) -> dict[str, float | None]:
+    out = {step_column(st.name, "L_over_R"): _ms(st.l_over_r)}
+    for signal, times in st.times.items():
+        for k, level in enumerate(LEVELS):
+            out[step_column(st.name, f"{signal}_t{level}")] = _ms(times[k])
+    return out
+
+
+def _ms(t: float) -> float | None:
+    """s → ms; None when not finite (a level never reached)."""
+    return None if not math.isfinite(t) else t * 1e3

@@ -1,0 +1,110 @@
+"""The outcome of an optimisation run, and the pure functions that summarise its evaluations.
+
+Figures are in config units: mm, ms, kA/m, bar, W. The score is the smallest
+relative requirement margin (+0.05 = 5 % headroom).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..point import PointResult
+from .spec import Objective
+
+CONVERGED_WITHIN = 0.01  # margin: "converged" once the best score is this close to the final best
+METHOD_NAMES = {"differential_evolution": "differential evolution (scipy)", "nsga2": "NSGA-II (pymoo)"}
+
+
+@dataclass(frozen=True)
+class ParetoMember:
+    """A feasible design no other feasible design beats in every objective."""
+
+    evaluation: int  # 1-based index into the history
+    params: dict[str, Any]
+    objectives: dict[str, float]  # column → value (config units)
+    result: PointResult
+
+
+@dataclass(frozen=True)
+class OptimisationResult:
+    """The outcome of `run_optimisation` (all figures in config units: mm, ms, kA/m, bar, W)."""
+
+    config: str
+    coils: int
+    method: str  # differential_evolution | nsga2
+    seed: int
+    budget: int
+    best_params: dict[str, Any]
+    best: PointResult
+    feasible: bool
+    binding: str | None  # the requirement with the smallest margin at the best design
+    binding_margin: float | None
+    requirements: tuple[dict[str, Any], ...]  # the best design's requirements table
+    history: tuple[tuple[int, float], ...]  # (evaluation, best score so far)
+    evaluations: tuple[PointResult, ...]  # every evaluation, in order
+    objectives: tuple[Objective, ...]  # as optimised (columns renamed for the coil count)
+    pareto: tuple[ParetoMember, ...]  # multi-objective runs only
+    n_evaluations: int
+    wall_time: float  # s
+    converged_at: int | None  # first evaluation whose best-so-far score is within 0.01 of the final best
+    first_feasible_at: int | None
+    out_dir: str
+    files: dict[str, str] = field(default_factory=dict)  # name → path of each file written
+
+
+def objective_values(result: PointResult, objectives: Sequence[Objective]) -> list[float] | None:
+    """The objective columns of one design (config units), or None when it was not evaluated."""
+    if result.error is not None:
+        return None
+    out = []
+    for obj in objectives:
+        value = result.score if obj.column == "score" else result.figures.get(obj.column)
+        if value is None or not math.isfinite(value):
+            return None
+        out.append(float(value))
+    return out
+
+
+def best_so_far(results: Sequence[PointResult]) -> tuple[tuple[int, float], ...]:
+    """(evaluation, highest score up to it) for every evaluation (unbuildable designs count as −inf)."""
+    best, out = -math.inf, []
+    for k, r in enumerate(results, start=1):
+        if r.error is None and not math.isnan(r.score):
+            best = max(best, r.score)
+        out.append((k, best))
+    return tuple(out)
+
+
+def pareto_set(results: Sequence[PointResult], objectives: Sequence[Objective]) -> tuple[ParetoMember, ...]:
+    """The feasible, mutually non-dominated evaluations (the first of identical designs)."""
+    candidates, seen = [], set()
+    for k, r in enumerate(results, start=1):
+        values = objective_values(r, objectives) if r.feasible else None
+        key = json.dumps(r.params, sort_keys=True, default=str)
+        if values is None or key in seen:
+            continue
+        seen.add(key)
+        candidates.append((k, r, [v if o.sense == "min" else -v for v, o in zip(values, objectives, strict=True)]))
+    out = []
+    for k, r, f in candidates:
+        if not any(dominates(g, f) for _, _, g in candidates):
+            shown = {o.column: (v if o.sense == "min" else -v) for o, v in zip(objectives, f, strict=True)}
+            out.append(ParetoMember(k, r.params, shown, r))
+    return tuple(out)
+
+
+def dominates(a: Sequence[float], b: Sequence[float]) -> bool:
+    """Whether objective vector `a` dominates `b` (all minimised): no worse anywhere, better somewhere."""
+    return all(x <= y for x, y in zip(a, b, strict=True)) and any(x < y for x, y in zip(a, b, strict=True))
+
+
+def converged(history: Sequence[tuple[int, float]]) -> int | None:
+    """The first evaluation whose best score so far is within `CONVERGED_WITHIN` of the final best (None if none)."""
+    final = history[-1][1] if history else -math.inf
+    if not math.isfinite(final):
+        return None
+    return next(k for k, best in history if best >= final - CONVERGED_WITHIN)

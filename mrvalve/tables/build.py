@@ -1,0 +1,100 @@
+"""Building a lookup table: every point of the current grid solved, each warm-started from its neighbour."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import itertools
+from collections.abc import Callable, Sequence
+from dataclasses import asdict
+
+import numpy as np
+
+from ..design import Design
+from ..magnetics.solution import FieldSolution
+from ..version import __version__
+from .grid import current_axes
+from .table import Table
+
+
+def serpentine(shape: Sequence[int]) -> list[tuple[int, ...]]:
+    """Grid indices ordered so that consecutive points are neighbours (boustrophedon)."""
+    if len(shape) == 1:
+        return [(i,) for i in range(shape[0])]
+    inner = serpentine(shape[1:])
+    out = []
+    for i in range(shape[0]):
+        for idx in inner if i % 2 == 0 else inner[::-1]:
+            out.append((i, *idx))
+    return out
+
+
+Solver = Callable[[Sequence[float], FieldSolution | None], FieldSolution]
+
+
+def build_table(
+    design: Design,
+    solve: Solver,
+    axes: tuple[np.ndarray, ...] | None = None,
+    warm: bool = True,
+    progress: Callable[[int, int], None] | None = None,
+    backend: str = "fd",
+) -> Table:
+    """Solve every point of the current grid, each warm-started from its neighbour.
+
+    `solve(currents, previous)` is a backend's solve (e.g. `FdModel.solve`);
+    `progress(done, total)` is called after each point.
+    """
+    axes = current_axes(design) if axes is None else axes
+    shape = tuple(len(a) for a in axes)
+    coils = design.geometry.coils
+    names = tuple(c.name for c in coils)
+    quantities: dict[str, np.ndarray] = {}
+    profiles: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    previous = None
+    order = serpentine(shape)
+    for done, idx in enumerate(order, start=1):
+        currents = [float(axes[k][i]) for k, i in enumerate(idx)]
+        sol = solve(currents, previous if warm else None)
+        for name, value in _point_quantities(sol, coils).items():
+            quantities.setdefault(name, np.zeros(shape))[idx] = value
+        for p in sol.probes:
+            z, h = profiles.setdefault(p.name, (p.z, np.zeros(shape + (len(p.z),))))
+            h[idx] = p.h
+        previous = sol
+        if progress:
+            progress(done, len(order))
+    meta = _meta(design, backend)
+    return Table(names, tuple(np.asarray(a, dtype=float) for a in axes),
+                 {c.name: c.resistance for c in coils}, quantities, profiles, meta)
+
+
+def _point_quantities(sol: FieldSolution, coils) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for p in sol.probes:
+        out[f"{p.name}.mean_H"] = p.mean_h
+        for k, s in enumerate(p.segments):
+            out[f"{p.name}.active_H[{k}]"] = s.mean_h
+    l_sec = sol.inductance_secant
+    for k, c in enumerate(coils):
+        out[f"{c.name}.flux_linkage"] = float(sol.flux_linkage[k])
+        out[f"{c.name}.L_secant"] = float(l_sec[k])
+        out[f"{c.name}.L_incremental"] = float(sol.inductance_incremental[k, k])
+        out[f"{c.name}.L_over_R"] = float(l_sec[k]) / (c.resistance + c.source_resistance)
+    for (j, a), (k, b) in itertools.combinations(enumerate(coils), 2):
+        out[f"L_incremental[{a.name},{b.name}]"] = float(sol.inductance_incremental[j, k])
+    out["energy"] = sol.energy
+    out["coenergy"] = sol.coenergy
+    return out
+
+
+def _meta(design: Design, backend: str) -> dict:
+    return {
+        "config": design.raw,
+        "config_hash": design.config_hash,
+        "magnetics_hash": design.magnetics_hash,
+        "config_source": design.source,
+        "backend": backend,
+        "solver_settings": asdict(design.settings),
+        "mrvalve_version": __version__,
+        "date": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+    }
