@@ -151,6 +151,7 @@ def test_bad_evaluation_sections_name_the_key(sections, key, text):
     assert text in str(err.value)
 
 
+@pytest.mark.slow
 def test_cli_evaluate_json_and_plots(tmp_path):
     runner = CliRunner()
     result = runner.invoke(app, ["evaluate", DUAL, "--table", str(shipped.RESULTS / "dual_coil_051"), "--json",
@@ -165,6 +166,7 @@ def test_cli_evaluate_json_and_plots(tmp_path):
     assert text.exit_code == 0 and "feasible: no" in text.stdout
 
 
+@pytest.mark.slow
 def test_transient_response_option_shows_the_eddy_current_lag(dual):
     """--response transient: with eddy currents in the solid steel (and the closed aluminium spacer ring)
     the small coil's current jumps within a millisecond while its gap field takes far longer."""

@@ -104,6 +104,7 @@ def test_config_keys_reach_the_evaluator():
     assert spec.response.steel_conductivity == pytest.approx(2e6)
 
 
+@pytest.mark.slow
 def test_evaluator_uses_the_corrections():
     table = load_table(str(shipped.RESULTS / "dual_coil_051"))
     base_design, _ = _spec()

@@ -623,6 +623,7 @@ def _alive(pid: int) -> bool:
     return state not in ("Z", "X")
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc to see the killed processes")
 def test_runner_kills_a_hanging_femm_and_its_children(dual, fake_femm, tmp_path, monkeypatch):
     pids = tmp_path / "pids"

@@ -117,6 +117,7 @@ def test_step_times_grow_geometrically_and_end_on_the_duration():
 
 
 # -- analytic checks -----------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_magnetic_diffusion_into_a_long_conducting_cylinder():
     """Current step on the solenoid: Φ(t)/Φ∞ = 1 − Σ 4/λn²·exp(−λn²t/τd), τd = μσa² (2 %).
 
@@ -190,6 +191,7 @@ def test_switch_off_of_coupled_coils_through_diodes_or_a_resistor(mode, r_off):
     assert np.all(run.currents[k:, 1] >= 0.0) and np.max(run.currents[k:, 1]) > 0.3
 
 
+@pytest.mark.slow
 def test_energy_balance_over_switch_on_and_off(dual_model):
     """Dual-coil valve (EN3A, eddy currents, saturation), small coil on for 50 ms, then freewheeling for 50 ms:
     ∫V·i dt = coil Joule + eddy Joule ∫∫σE²dV dt + stored field energy at the end (1 %).
@@ -206,6 +208,7 @@ def test_energy_balance_over_switch_on_and_off(dual_model):
 
 
 # -- convergence -----------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_time_step_and_grid_convergence_of_the_small_coil_current(dual, dual_model):
     """t63 of the dual-coil valve's small-coil current (≈ 28 µs: the leakage inductance against the shorted
     aluminium spacer and steel skins). Halving every step: < 1 % change; halving every cell: < 6 %.
@@ -223,6 +226,7 @@ def test_time_step_and_grid_convergence_of_the_small_coil_current(dual, dual_mod
     assert t63(fine, 80, 1e-6) == pytest.approx(base, rel=0.06)
 
 
+@pytest.mark.slow
 def test_same_step_sequence_gives_bit_identical_results(dual_model):
     a = dual_model.step({"small": 12.0}, 5e-3, steps=30)
     b = dual_model.step({"small": 12.0}, 5e-3, steps=30)
@@ -231,6 +235,7 @@ def test_same_step_sequence_gives_bit_identical_results(dual_model):
 
 
 # -- the thesis' qualitative finding -------------------------------------------------------------------
+@pytest.mark.slow
 def test_dual_coil_valve_small_coil_current_is_fast_while_the_field_lags(dual_model):
     """12 V on the small coil (EN3A and aluminium σ from the library): the current covers 63 % within a few
     ms (thesis: ≈ 4 ms), while the gap field takes far longer: field t63 > 20 × current t63.
@@ -248,6 +253,7 @@ def test_dual_coil_valve_small_coil_current_is_fast_while_the_field_lags(dual_mo
 
 
 # -- outputs and errors --------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_csv_and_plot(dual_model, tmp_path):
     run = dual_model.step({"small": 12.0}, 2e-3, steps=20)
     path = write_csv(run, tmp_path / "transient.csv")

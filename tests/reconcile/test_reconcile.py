@@ -71,6 +71,7 @@ def test_every_effect_has_a_hidden_effect_case():
     assert set(HIDDEN_EFFECT_CASES) == set(EFFECTS) == set(PLAUSIBLE)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("effect_id", list(HIDDEN_EFFECT_CASES))
 def test_a_hidden_effect_is_named_and_the_gap_shrinks_to_the_noise(effect_id, cache):
     which, kinds = HIDDEN_EFFECT_CASES[effect_id]
@@ -85,6 +86,7 @@ def test_a_hidden_effect_is_named_and_the_gap_shrinks_to_the_noise(effect_id, ca
             assert lo - slack <= true <= hi + slack, (name, true, value, (lo, hi))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pair, which, kinds", [
     (("minor_losses", "yield_stress_scale"), ORIGINAL, STATIC),
     (("eddy_currents", "chain_formation"), ORIGINAL, STEPS),
@@ -95,6 +97,7 @@ def test_two_hidden_effects_are_both_named(pair, which, kinds, cache):
     assert_found(hidden, rec)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("which, kinds", NULL_CASES)
 def test_no_hidden_effect_names_none(which, kinds, cache):
     _, rec = run_case(case_design(which), [], kinds, cache, seed=11 + NULL_CASES.index((which, kinds)))
@@ -103,6 +106,7 @@ def test_no_hidden_effect_names_none(which, kinds, cache):
     assert rec.baseline.gap <= AT_NOISE
 
 
+@pytest.mark.slow
 def test_single_coil_heating_and_source_resistance_are_reported_indistinguishable(cache):
     design = load_design(ORIGINAL)
     hidden, rec = run_case(design, ["coil_heating"], ("current_step",), cache, seed=3)

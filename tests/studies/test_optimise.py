@@ -86,6 +86,7 @@ def two_coils(thesis_config, tmp_path_factory):
 
 
 # -- the thesis' design argument -------------------------------------------------------------
+@pytest.mark.slow
 def test_one_coil_cannot_be_both_fast_and_strong(one_coil):
     r = one_coil
     assert not r.feasible and r.best.score < 0
@@ -103,6 +104,7 @@ def test_one_coil_cannot_be_both_fast_and_strong(one_coil):
     assert r.binding.split(" (")[0].replace("|", "\\|") in report
 
 
+@pytest.mark.slow
 def test_two_coils_separate_the_jobs(two_coils):
     r = two_coils
     assert r.feasible and r.best.score >= 0
@@ -116,6 +118,7 @@ def test_two_coils_separate_the_jobs(two_coils):
     assert all(b >= a for (_, a), (_, b) in zip(r.history, r.history[1:], strict=False))
 
 
+@pytest.mark.slow
 def test_best_yaml_is_a_complete_config_that_reproduces_the_score(two_coils):
     path = Path(two_coils.files["best"])
     text = path.read_text(encoding="utf-8")
@@ -129,6 +132,7 @@ def test_best_yaml_is_a_complete_config_that_reproduces_the_score(two_coils):
     assert again.score == pytest.approx(two_coils.best.score, abs=1e-12)
 
 
+@pytest.mark.slow
 def test_run_files(two_coils):
     out = Path(two_coils.out_dir)
     assert set(two_coils.files) == {"best", "report", "report_json", "history"}
@@ -145,6 +149,7 @@ def test_run_files(two_coils):
 
 
 # -- the search ----------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_same_seed_gives_the_same_run_with_one_and_two_jobs(one_coil, thesis_config, tmp_path):
     calls = []
     again = run_optimisation(thesis_config, 1, tmp_path, budget=40, seed=0, jobs=1,
@@ -158,6 +163,7 @@ def test_same_seed_gives_the_same_run_with_one_and_two_jobs(one_coil, thesis_con
     assert calls[-1] == (again.n_evaluations, again.n_evaluations)
 
 
+@pytest.mark.slow
 def test_integer_turns_stay_integer_and_wires_come_from_the_list(one_coil, two_coils):
     for run in (one_coil, two_coils):
         for e in run.evaluations:
@@ -173,6 +179,7 @@ def test_integer_turns_stay_integer_and_wires_come_from_the_list(one_coil, two_c
                                           "coils[1].wire.diameter_mm"}
 
 
+@pytest.mark.slow
 def test_pareto_set_is_mutually_non_dominated(tmp_path):
     """Two objectives on one coil: fast against strong. The objectives name the dual-coil columns;
     with --coils 1, ``all.`` becomes the coil's own state."""

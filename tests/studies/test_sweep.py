@@ -308,12 +308,14 @@ def test_best_configs_load_and_evaluate_as_they_are(reference):
     assert max(result.rows["score"]) == pytest.approx(scores[0], rel=1e-12)
 
 
+@pytest.mark.slow
 def test_two_local_jobs_give_the_same_rows(reference, tmp_path):
     result = run_sweep(reference[0], tmp_path / "out", jobs=2)
     assert_same_rows(result.rows, reference[1].rows)
     assert (result.tables_built, result.tables_reused) == (2, 2)
 
 
+@pytest.mark.slow
 def test_a_dask_cluster_gives_the_same_rows(reference, tmp_path):
     from dask.distributed import LocalCluster
 

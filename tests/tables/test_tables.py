@@ -129,6 +129,7 @@ def test_current_axes_from_config():
         current_axes(design_from_dict(raw))
 
 
+@pytest.mark.slow
 def test_mixed_sign_warm_started_table_converges():
     """Regression: at round-off the kinks of the tabulated ν(B²) made warm-started Newton cycle
     (relative residual stuck at 4e-7) at (−0.135, 0.726) A on this grid."""
