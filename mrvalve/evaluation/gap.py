@@ -53,7 +53,7 @@ def valve_slope(spec: EvalSpec, annulus: Annulus, flow: float, z, h) -> float:
 def lagged_field_dp(spec: EvalSpec, annulus: Annulus, table: Table, probe: str, flow: float, t: np.ndarray,
                     field_dp: np.ndarray, final_currents) -> np.ndarray:
     """The field-induced ΔP (Pa) a gauge sees: `field_dp` (quasi-static, Pa on `t`, s) through the fluid's and
-    the hydraulics' lags (pressuredynamics).
+    the hydraulics' lags (hydraulics.dynamics).
 
     The valve's slope ∂ΔP/∂Q is taken at no field and at the final currents
     (A, from the table) and interpolated in between by the progress of the

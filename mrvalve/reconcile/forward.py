@@ -3,7 +3,7 @@
 This is the evaluator's physics run at the measured conditions: the
 lookup table gives the gap field and the coils' λ(i); the pressure model,
 the step response (lumped, or the eddy-current solver when the config says
-so) and the pressure lags (pressuredynamics) turn them into what a rig
+so) and the pressure lags (hydraulics.dynamics) turn them into what a rig
 records. Tables are cached by the parts of the config the field depends on,
 so fitting a hydraulic or circuit effect never re-solves the field.
 """
@@ -33,6 +33,7 @@ from ..hydraulics.annulus import Annulus
 from ..io.config import design_from_dict
 from ..solve import point_solver
 from ..tables import Table, build_table, cached_table
+from ..tables.grid import REVERSE_REACH
 from .measured import CurrentStep, FieldCurve, FlowCurve, Measurement, PressureStep, Static, Step
 
 TRANSIENT_STEPS = 40  # time steps of an eddy-current run (geometric from 1 µs): t63 within 1 % of 90 steps
@@ -248,7 +249,7 @@ def table_axes(design: Design, measurements: Sequence[Measurement]) -> tuple[np.
     for r in reach:
         positive = np.linspace(0.0, r, POSITIVE_POINTS)
         if len(coils) > 1:
-            positive = np.concatenate([np.linspace(-0.25 * r, 0.0, NEGATIVE_POINTS + 1)[:-1], positive])
+            positive = np.concatenate([np.linspace(-REVERSE_REACH * r, 0.0, NEGATIVE_POINTS + 1)[:-1], positive])
         axes.append(positive)
     return tuple(axes)
 

@@ -1,7 +1,7 @@
 """Design sweeps (`mrvalve sweep`): many design points, in parallel, persisted one by one.
 
 A sweep expands the config's ``sweep:`` section (see `mrvalve.sweepspec`)
-into points, evaluates each with `designpoint.evaluate_point` through
+into points, evaluates each with `point.evaluate_point` through
 `parallel.parallel_map` (joblib locally, or joblib's Dask backend on an
 existing cluster) and writes, under the output folder:
 

@@ -50,7 +50,9 @@ from typing import Any
 
 import numpy as np
 
-DEFAULT_TABLE_STEPS = 11  # table currents per coil when tables.currents gives no entry
+from ...tables.grid import DEFAULT_STEPS, REVERSE_REACH
+
+DEFAULT_TABLE_STEPS = DEFAULT_STEPS  # table currents per coil when tables.currents gives no entry
 
 
 def coils_for(raw: dict, n: int, templates: Sequence[dict] | None = None) -> tuple[dict, dict[str, str], dict]:
@@ -172,7 +174,7 @@ def table_currents(raw: dict, design) -> dict[str, list[float]]:
 
 def _grid_shape(entry: Any, multi: bool) -> tuple[int, float]:
     """(number of points, reverse reach as a fraction of the top) of a tables.currents entry."""
-    default = 0.25 if multi else 0.0
+    default = REVERSE_REACH if multi else 0.0
     if isinstance(entry, list) and entry and all(_finite_number(x) for x in entry):
         top = max(entry)
         return len(entry), max(0.0, -min(entry) / top) if top > 0 else default
