@@ -9,7 +9,6 @@ MM2 = 1e-6  # m² per mm²
 MS = 1e-3  # s per ms
 BAR = 1e5  # Pa per bar
 LPS = 1e-3  # m³/s per L/s
-ML = 1e-6  # m³ per mL
 KAPM = 1e3  # A/m per kA/m
 MU0 = 1.25663706127e-6
 """Vacuum permeability (H/m): CODATA 2022, the value of scipy.constants.mu_0 (written out so that

@@ -14,10 +14,11 @@ import numpy as np
 from ..design import Design
 from ..errors import MrvalveError
 from ..hydraulics.annulus import Annulus, PressureDrop, field_saturation_flow
+from ..risetime import LEVELS, first_crossing
 from ..tables.table import Table
 from .gap import gap_annulus, lagged_field_dp, model_options, pressure_drop_for, step_field_dp, supply_step
 from .requirements import RequirementResult, check_requirements, score
-from .response import LEVELS, StepResponse, along, first_crossing, time_constant
+from .response import StepResponse, along, time_constant
 from .spec import CoilState, EvalSpec, eval_spec
 from .transient import eddy_current_model, transient_step_response
 

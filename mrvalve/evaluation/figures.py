@@ -5,7 +5,7 @@ all address a design's figures by column name. The names are made and read
 here, and nowhere else:
 
 - ``<state>.<quantity>_<unit>`` for each coil state (``all.blocking_dp_bar``);
-- ``step_<coil>.<quantity>_<unit>`` for each supply step (``step_small.current_t95_ms``);
+- ``step_<coil>.<quantity>_ms`` for each supply step (``step_small.current_t95_ms``);
 - ``req<k>.<kind>.value`` / ``req<k>.<kind>.margin`` for requirement k;
 - ``gap_mm`` for the design itself.
 
@@ -25,7 +25,7 @@ from .evaluate import CoilStep, Evaluation, StateResult
 
 UNITS = {"ms": "ms", "bar": "bar", "kApm": "kA/m", "W": "W", "lps": "L/s", "mm": "mm"}  # name suffix → unit
 SIGNALS = ("current", "field", "pressure")  # step signals with 63 % / 95 % times
-LEVELS = ("63", "95")
+LEVEL_NAMES = ("63", "95")  # the 63.2 % and 95 % levels of risetime.LEVELS, as they appear in names
 _WORDS = {
     "gap_H": "gap |H| over the poles",
     "blocking_dp": "blocking ΔP",
@@ -53,7 +53,7 @@ class Column:
     @property
     def label(self) -> str:
         """Readable axis label: ``all.blocking_dp_bar`` → ``all coils on: blocking ΔP (bar)``."""
-        times = re.fullmatch(rf"({'|'.join(SIGNALS)})_t({'|'.join(LEVELS)})", self.quantity)
+        times = re.fullmatch(rf"({'|'.join(SIGNALS)})_t({'|'.join(LEVEL_NAMES)})", self.quantity)
         text = (f"{times.group(1)} {times.group(2)} % time" if times
                 else _WORDS.get(self.quantity, self.quantity.replace("_", " ")))
         if self.scope == "requirement":
@@ -107,11 +107,6 @@ def state_column(state: str, quantity: str, unit: str) -> str:
     return f"{state}.{quantity}_{unit}"
 
 
-def step_column(step: str, quantity: str, unit: str = "ms") -> str:
-    """``step_<coil>.<quantity>_<unit>``."""
-    return f"step_{step}.{quantity}_{unit}"
-
-
 def figure_columns(ev: Evaluation) -> dict[str, float | None]:
     """Every scalar figure of an evaluation as a flat column (display units), in a stable order."""
     out: dict[str, float | None] = {}
@@ -137,12 +132,20 @@ def _state_figures(s: StateResult) -> dict[str, float]:
     }
 
 
-def _step_figures(st: CoilStep) -> dict[str, float | None]:
-    out = {step_column(st.name, "L_over_R"): _ms(st.l_over_r)}
+def step_quantities(st: CoilStep) -> dict[str, float | None]:
+    """A step's figures by quantity name (``L_over_R_ms``, ``current_t63_ms``, …), ms; None where not reached.
+
+    The `evaluate` report's responses and the ``step_<coil>.`` columns are both these.
+    """
+    out = {"L_over_R_ms": _ms(st.l_over_r)}
     for signal, times in st.times.items():
-        for k, level in enumerate(LEVELS):
-            out[step_column(st.name, f"{signal}_t{level}")] = _ms(times[k])
+        for k, level in enumerate(LEVEL_NAMES):
+            out[f"{signal}_t{level}_ms"] = _ms(times[k])
     return out
+
+
+def _step_figures(st: CoilStep) -> dict[str, float | None]:
+    return {f"step_{st.name}.{name}": value for name, value in step_quantities(st).items()}
 
 
 def _ms(t: float) -> float | None:

@@ -7,8 +7,6 @@ profile (z in m, |H| in A/m) into ΔP (Pa) with `pressure_drop_for`, and a quasi
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..design import Design
@@ -142,8 +140,6 @@ def gap_pressure(design: Design, spec: EvalSpec) -> GapPressure | None:
     annulus = gap_annulus(design, spec.hydraulics.extra_length)
 
     def drop(probe: ProbeResult, flow: float) -> float:
-        if not math.isfinite(flow):
-            return math.nan
         return float(pressure_drop_for(spec, annulus, flow, probe.z, probe.h).field[0])
 
     return drop

@@ -8,10 +8,7 @@ import numpy as np
 
 from ..units import BAR
 from .evaluate import Evaluation
-
-
-def _ms(t: float) -> float | None:
-    return None if not np.isfinite(t) else t * 1e3
+from .figures import step_quantities
 
 
 def evaluation_summary(ev: Evaluation) -> dict[str, Any]:
@@ -40,8 +37,7 @@ def evaluation_summary(ev: Evaluation) -> dict[str, Any]:
     steps = {
         st.name: {
             "voltages_V": st.voltages,
-            "L_over_R_ms": _ms(st.l_over_r),
-            **{f"{sig}_t{lvl}_ms": _ms(t[k]) for sig, t in st.times.items() for k, lvl in enumerate(("63", "95"))},
+            **step_quantities(st),
         }
         for st in ev.steps
     }

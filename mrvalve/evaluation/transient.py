@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from typing import Any
 
 from ..design import Design
 from ..magnetics.fd import FdSettings
-from ..magnetics.transient import DEFAULT_STEPS, SwitchOff, TransientModel, TransientResult, transient_model
+from ..magnetics.transient import TransientModel, TransientResult, transient_model
 from .gap import gap_pressure, has_gap_fluid
 from .response import StepResponse
 from .spec import EvalSpec, eval_spec
@@ -48,25 +49,17 @@ def simulate_step(
     voltages: Mapping[str, float],
     duration: float,
     *,
-    currents: Mapping[str, float] | None = None,
-    flow: float | None = None,
-    steps: int = DEFAULT_STEPS,
-    first_step: float | None = None,
-    max_step: float | None = None,
-    switch_off: SwitchOff | None = None,
-    idle: str = "diode",
     conductivity: Mapping[str, float] | None = None,
-    keep_fields: bool = False,
+    **step_options: Any,
 ) -> TransientResult:
     """Discretise `design` (`eddy_current_model`, σ overrides `conductivity` by region) and step it.
 
-    Voltages in V, currents in A, `duration` in s, `flow` in m³/s; see
-    `TransientModel.step` for the rest. Build the model once with
-    `eddy_current_model` to run several steps on it.
+    Voltages in V, `duration` in s; `step_options` are `TransientModel.step`'s
+    (currents, flow, steps, switch_off, idle, keep_fields, …). Build the model
+    once with `eddy_current_model` to run several steps on it.
     """
     model = eddy_current_model(design, conductivity=conductivity or {})
-    return model.step(voltages, duration, currents=currents, flow=flow, steps=steps, first_step=first_step,
-                      max_step=max_step, switch_off=switch_off, idle=idle, keep_fields=keep_fields)
+    return model.step(voltages, duration, **step_options)
 
 
 def transient_step_response(result: TransientResult) -> StepResponse:
