@@ -1,15 +1,54 @@
 """Where a model and measurements disagree: noise level, gap figures and systematic regions.
 
-The noise of a measured series is estimated from the data alone: each point
-is compared with the straight line through its two neighbours, and the
-median of those deviations (scaled for its variance, 1.4826·MAD) gives σ.
-A smooth signal's curvature hardly enters when the samples are dense, and
-the median ignores the few points at a sharp edge.
+**Noise σ and ρ** (`noise_model`) come from the data alone (or σ from the
+file's sidecar, `given`), per measurement, pooled over its series:
 
-A region is systematic when the model's mean residual over it is more than
-`Z_SYSTEMATIC` standard errors (σ/√n) from zero: under pure noise that
-happens with p ≈ 6e-5 per region, so a report of ~30 regions raises a false
-alarm about once in 500 datasets.
+- Each point of a series (sorted by x) is compared with the cubic Lagrange
+  interpolant through its two neighbours on each side (any spacing; the
+  fourth difference on a uniform grid). Local polynomials up to cubic
+  cancel, so the curvature of a 12-point ΔP–flow sweep does not leak in.
+  Series of fewer than 7 points use the chord through the two neighbours.
+  Each deviation d = Σ wⱼ yⱼ is normalised by its standard deviation under
+  the noise model, σ·sqrt(wᵀ T(ρ) w) with T(ρ)ⱼₖ = ρ^|j−k| (AR(1) along the
+  sample order; 1 + Σℓ² for white noise).
+- σ is a Huber M-scale of the normalised deviations (proposal 2, cut-off
+  `SCALE_C` = 1.5, consistent at the Gaussian; 72 % efficient, against 37 %
+  for 1.4826·MAD), started from the MAD.
+- ρ is estimated only on series of ≥ `MIN_RHO_POINTS` points, from the
+  residuals of a least-squares cubic through the 21 points around each
+  point (Huber-clipped): their lag-1 correlation is, under AR(1), a known
+  increasing function of ρ (computed exactly for the actual weights and
+  spacing), inverted numerically. The 5-point differences cannot serve: their
+  lag-1 correlation is −0.80 at ρ = 0 and −0.76 at 0.5. ρ is clipped to
+  [0, `RHO_MAX`] and applies to every series of the measurement; with σ given,
+  ρ is still estimated. On 240 samples of ρ = 0.5 it scatters ±0.14 (5–95 %),
+  which carries into σ (±20 %); at noise below ~0.05 % of a sharp signal's
+  range the signal leaks in and ρ, σ read high (conservative for the tests).
+- *Gaussian-core scale*: for non-Gaussian noise σ estimates the σ at which
+  the noise clipped at `HUBER`·σ has the second moment of Gaussian noise
+  clipped alike (the M-scale with c = HUBER). For Student-t(3) of scale s
+  that is 1.365 s (its standard deviation is 1.732 s, 1.4826·MAD 1.134 s).
+  The cut-off 1.5 of the difference scale is chosen so that it meets this
+  (within 2 %) although differences are lighter-tailed than the noise itself.
+
+**Robust residuals.** Whitened residuals r/σ enter the fit and the gap as
+Huber pseudo-residuals sign(r)·sqrt(2ρ_H(r)) (`robust_residuals`, c =
+`HUBER` = 2.5: 99 % efficient at the Gaussian, while a point 10σ off counts
+as 6.6σ and heavy tails stop dominating the sum). Their mean square is
+0.998 for Gaussian noise and 1.28 for Student-t(3) at the core scale.
+
+**Systematic regions.** A bin's z is the Huber M-estimate of its mean residual
+(clipped at HUBER·σ around the estimate itself, so a 10σ offset still reads
+10σ) over its standard error σ·sqrt(inflation/n), where inflation =
+(1+ρ)/(1−ρ) is the variance inflation of a mean of AR(1) noise (an upper
+bound for short bins). Beyond `Z_SYSTEMATIC` = 4 the bin is systematic: under
+the noise model p ≈ 6e-5 per bin.
+
+**Series.** The rows of a ΔP–flow or field file are grouped by *nominal*
+coil current (`nominal_settings`): per coil, sorted currents closer than
+max(`CURRENT_TOLERANCE` × the coil's largest |I| in the file,
+`CURRENT_TOLERANCE_MIN`) form one setting, so a logged current with ripple
+does not split a sweep into one-point series.
 """
 
 from __future__ import annotations
@@ -19,29 +58,256 @@ from dataclasses import dataclass
 from functools import singledispatch
 
 import numpy as np
+from scipy.optimize import brentq
 
 from .measured import FieldCurve, FlowCurve, Measurement, Step
 
 Z_SYSTEMATIC = 4.0
-MAD_SCALE = 1.4826
+MAD_SCALE = 1.4826  # σ / median |x| for Gaussian x
+HUBER = 2.5  # Huber cut-off of whitened residuals (σ units): fit, gap and region means
+SCALE_C = 1.5  # cut-off of the M-scale of the differences (σ units)
+RHO_MAX = 0.95
+MIN_RHO_POINTS = 30  # shortest series on which ρ is estimated
+MIN_CUBIC_POINTS = 7  # shortest series whose differences cancel cubics (shorter: chords)
+RHO_HALF_WINDOW = 10  # ρ from residuals of local cubics through 2·10 + 1 points
+CURRENT_TOLERANCE = 0.03  # of a coil's largest |I| in the file: currents closer are one nominal setting
+CURRENT_TOLERANCE_MIN = 2e-3  # A
 STEP_EDGES = (0.0, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2, 0.1, 0.3, 1.0, 3.0, 10.0, math.inf)  # s
 SLOW_RATIO = 1.15  # timing ratios beyond this are reported as "× slow / fast"
 
 
+def _clipped_moment(c: float) -> float:
+    """E[min(Z², c²)] for a standard normal Z."""
+    phi = math.exp(-0.5 * c * c) / math.sqrt(2 * math.pi)
+    tail = 0.5 * math.erfc(c / math.sqrt(2))
+    return (1 - 2 * tail) - 2 * c * phi + 2 * c * c * tail
+
+
+_KAPPA = _clipped_moment(SCALE_C)
+_HUBER_PSI_SD = math.sqrt(_clipped_moment(HUBER)) / math.erf(HUBER / math.sqrt(2))  # sd(ψ)/E ψ' at the Gaussian
+
+
+@dataclass(frozen=True)
+class Noise:
+    """The noise model of one measurement: σ (its SI unit), lag-1 autocorrelation ρ along the series order."""
+
+    sigma: float  # marginal standard deviation (the Gaussian-core scale for heavy tails), SI unit of the data
+    rho: float = 0.0  # AR(1) lag-1 autocorrelation, in [0, RHO_MAX]; 0 when not estimable
+    inflation: float = 1.0  # variance of a mean of n points × n / σ²: (1 + ρ)/(1 − ρ)
+    given: bool = False  # σ came with the data
+    assumed: str = ""  # one sentence for the report
+
+
+# -- differences ----------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _Differences:
+    """Deviations d = Σ wⱼ y[idxⱼ] of points from their neighbours' interpolant, with what they need under AR(1)."""
+
+    d: np.ndarray  # (m,) deviations, the data's unit
+    w: np.ndarray  # (m, 5) weights (zero-padded for chords)
+    lag: np.ndarray  # (m, 5, 5) |index differences| between the stencil's samples
+
+    def variance(self, rho: float) -> np.ndarray:
+        """Var(d)/σ² of each deviation under AR(1) noise of lag-1 correlation `rho`."""
+        return np.einsum("ij,ik,ijk->i", self.w, self.w, rho**self.lag)
+
+    def join(self, other: _Differences) -> _Differences:
+        return _Differences(np.r_[self.d, other.d], np.vstack([self.w, other.w]), np.vstack([self.lag, other.lag]))
+
+
+def _stencils(x: np.ndarray, y: np.ndarray, stride: int = 1) -> _Differences:
+    """Each point's deviation from the Lagrange interpolant through its neighbours `stride` samples apart:
+    two on each side (cubic) for series of ≥ MIN_CUBIC_POINTS, else one (chord); chords also where
+    repeated abscissae leave no cubic."""
+    cubic = _lagrange(x, y, stride, (-2, -1, 1, 2)) if len(x) >= MIN_CUBIC_POINTS else None
+    chord = _lagrange(x, y, stride, (-1, 1))
+    if cubic is None:
+        return chord[0]
+    diffs, centres = cubic
+    missing = np.isin(chord[1], np.arange(2 * stride, len(x) - 2 * stride)) & ~np.isin(chord[1], centres)
+    extra = chord[0]
+    return diffs.join(_Differences(extra.d[missing], extra.w[missing], extra.lag[missing]))
+
+
+def _lagrange(x: np.ndarray, y: np.ndarray, stride: int, offsets: tuple[int, ...]) -> tuple[_Differences, np.ndarray]:
+    """Deviations at every centre whose neighbours (`offsets` × `stride`) exist and are distinct; and the centres."""
+    n, reach = len(x), stride * max(offsets)
+    centres = np.arange(reach, n - reach)
+    at = centres[:, None] + stride * np.asarray(offsets)[None, :]
+    nodes = x[at] if len(centres) else np.zeros((0, len(offsets)))
+    ok = np.all(np.diff(nodes, axis=1) > 0, axis=1)
+    centres, at, nodes = centres[ok], at[ok], nodes[ok]
+    x0 = x[centres]
+    ell = np.ones_like(nodes)
+    for j in range(len(offsets)):
+        for k in range(len(offsets)):
+            if k != j:
+                ell[:, j] *= (x0 - nodes[:, k]) / (nodes[:, j] - nodes[:, k])
+    d = y[centres] - np.sum(ell * y[at], axis=1)
+    w = np.zeros((len(centres), 5))
+    where = np.zeros((len(centres), 5))
+    w[:, 0], where[:, 0] = 1.0, centres
+    w[:, 1:1 + len(offsets)], where[:, 1:1 + len(offsets)] = -ell, at
+    return _Differences(d, w, np.abs(where[:, :, None] - where[:, None, :])), centres
+
+
+def _m_scale(u: np.ndarray, c: float = SCALE_C) -> float:
+    """Huber's proposal-2 M-scale of `u` (consistent for Gaussian u), from the MAD; nan for no data."""
+    u = np.abs(u[np.isfinite(u)])
+    if not len(u):
+        return math.nan
+    s = MAD_SCALE * float(np.median(u))
+    if s <= 0:
+        s = float(np.mean(u))
+        if s <= 0:
+            return 0.0
+    kappa = _clipped_moment(c) if c != SCALE_C else _KAPPA
+    u2 = u * u
+    for _ in range(60):
+        new = s * math.sqrt(float(np.mean(np.minimum(u2 / (s * s), c * c))) / kappa)
+        if abs(new - s) <= 1e-5 * s:
+            return new
+        s = new
+    return s
+
+
 def noise_level(x: np.ndarray, y: np.ndarray) -> float:
-    """σ of `y` (its unit) sampled at increasing `x`, from deviations off the neighbours' chords."""
+    """σ of `y` (its unit) sampled at increasing `x`, white noise assumed (see the module text)."""
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     if len(x) < 3:
         return math.nan
-    h1, h2 = np.diff(x)[:-1], np.diff(x)[1:]
-    ok = (h1 > 0) & (h2 > 0)
-    h1, h2 = h1[ok], h2[ok]
-    chord = (h2 * y[:-2][ok] + h1 * y[2:][ok]) / (h1 + h2)
-    deviation = y[1:-1][ok] - chord
-    factor = np.sqrt(1.0 + (h1**2 + h2**2) / (h1 + h2) ** 2)
-    return float(MAD_SCALE * np.median(np.abs(deviation) / factor)) if len(deviation) else math.nan
+    diffs = _stencils(x, y)
+    return _m_scale(diffs.d / np.sqrt(diffs.variance(0.0))) if len(diffs.d) else math.nan
 
 
+def _local_cubic(x: np.ndarray, y: np.ndarray, half: int = RHO_HALF_WINDOW) -> tuple[np.ndarray, np.ndarray]:
+    """Residuals of each point from the least-squares cubic through the 2·half + 1 points around it, and their
+    weights on those points ((m,), (m, 2·half + 1))."""
+    n = len(x)
+    centres = np.arange(half, n - half)
+    at = centres[:, None] + np.arange(-half, half + 1)[None, :]
+    u = x[at] - x[centres][:, None]
+    u = u / np.maximum(np.ptp(u, axis=1), 1e-300)[:, None]
+    basis = u[:, :, None] ** np.arange(4)[None, None, :]  # (m, width, 4)
+    gram = np.transpose(basis, (0, 2, 1)) @ basis
+    coef = np.linalg.solve(gram, np.broadcast_to(np.eye(4)[:, :1], (len(centres), 4, 1)))
+    a = -(basis @ coef)[:, :, 0]  # minus the fitted value at the centre, on each point
+    a[:, half] += 1.0
+    return np.einsum("ij,ij->i", a, y[at]), a
+
+
+def _toeplitz_polynomial(m: np.ndarray, shift: int = 0) -> np.ndarray:
+    """Coefficients c_L of Σⱼₖ m[j, k] ρ^|j − k − shift| = Σ_L c_L ρ^L."""
+    j, k = np.indices(m.shape)
+    return np.bincount(np.abs(j - k - shift).ravel(), weights=m.ravel(), minlength=m.shape[0] + 1)
+
+
+def _rho(x: np.ndarray, y: np.ndarray, rows: list[np.ndarray]) -> float:
+    """Lag-1 autocorrelation of AR(1) noise matching that of the (Huber-clipped) local-cubic residuals of the
+    series `rows`, pooled (see the module text)."""
+    parts = [_local_cubic(x[r], y[r]) for r in rows if len(r) >= MIN_RHO_POINTS]
+    parts = [(e, a) for e, a in parts if len(e) >= 8]
+    if not parts:
+        return 0.0
+    norm = [np.sqrt(np.sum(a * a, axis=1)) for _, a in parts]
+    u = [e / v for (e, _), v in zip(parts, norm, strict=True)]
+    s = _m_scale(np.concatenate(u))
+    if not s > 0:
+        return 0.0
+    psi = [np.clip(ui, -HUBER * s, HUBER * s) for ui in u]
+    observed = (sum(float(np.dot(p[:-1], p[1:])) for p in psi)
+                / math.sqrt(sum(float(np.dot(p[:-1], p[:-1])) for p in psi)
+                            * sum(float(np.dot(p[1:], p[1:])) for p in psi)))
+    w = [a / v[:, None] for (_, a), v in zip(parts, norm, strict=True)]  # unit white-noise variance
+    early = _toeplitz_polynomial(sum(wi[:-1].T @ wi[:-1] for wi in w))
+    late = _toeplitz_polynomial(sum(wi[1:].T @ wi[1:] for wi in w))
+    cross = _toeplitz_polynomial(sum(wi[:-1].T @ wi[1:] for wi in w), 1)
+    powers = np.arange(len(cross))
+
+    def excess(rho: float) -> float:  # AR(1)'s lag-1 correlation of the residuals minus the observed one
+        p = rho**powers
+        return float(cross @ p) / math.sqrt(float(early @ p) * float(late @ p)) - observed
+
+    if excess(0.0) >= 0:
+        return 0.0
+    if excess(RHO_MAX) <= 0:
+        return RHO_MAX
+    return float(brentq(excess, 0.0, RHO_MAX, xtol=1e-4))
+
+
+# -- the noise of a measurement ----------------------------------------------------------------------
+def noise_model(m: Measurement) -> Noise:
+    """σ, ρ and the inflation of a mean for `m` (see the module text); σ as given with the data if it is.
+
+    A tiny floor (1e-9 of the largest |value|) keeps exact, noise-free data usable; there ρ = 0.
+    """
+    y, x = observed(m), abscissa(m)
+    series = [rows for rows in _groups(m) if len(rows) >= 3]
+    diffs = [_stencils(x[rows], y[rows]) for rows in series]
+    pooled = _join(diffs)
+    long = [rows for rows in series if len(rows) >= MIN_RHO_POINTS]
+    rho: float | None = _rho(x, y, long) if long else 0.0
+    r = rho or 0.0
+    sigma = _m_scale(pooled.d / np.sqrt(pooled.variance(r))) if len(pooled.d) else math.nan
+    floor = 1e-9 * ((float(np.max(np.abs(y))) if len(y) else 0.0) or 1.0)
+    given = getattr(m, "noise", None)
+    at_floor = not (math.isfinite(sigma) and sigma > floor)
+    if at_floor:
+        r = 0.0
+    if given is not None:
+        sigma = float(given)
+    elif at_floor:
+        sigma = floor
+    inflation = (1 + r) / (1 - r)
+    return Noise(sigma, r, inflation, given is not None,
+                 _assumed(given is not None, at_floor, series, long, rho, r, inflation))
+
+
+def _join(diffs: list[_Differences]) -> _Differences:
+    out = _Differences(np.zeros(0), np.zeros((0, 5)), np.zeros((0, 5, 5)))
+    for d in diffs:
+        out = out.join(d)
+    return out
+
+
+def _assumed(given: bool, at_floor: bool, series: list[np.ndarray], long: list[np.ndarray], rho: float | None,
+             r: float, inflation: float) -> str:
+    """The report's sentence on how σ and ρ were obtained."""
+    points = sum(len(s) for s in series)
+    cubic = any(len(s) >= MIN_CUBIC_POINTS for s in series)
+    how = "cubic local differences (4th order)" if cubic else "chord (2nd-order) differences"
+    of = f"{points} points in {len(series)} series"
+    if given:
+        text = "σ given with the data"
+    elif at_floor:
+        text = f"no noise in the data ({of}): σ at the numerical floor"
+    else:
+        text = f"σ from {how} of {of}"
+    if not long:
+        text += f", ρ = 0 (no series of ≥ {MIN_RHO_POINTS} points)"
+    elif rho is None:
+        text += ", ρ = 0 (the signal dominates the stride-2 differences)"
+    elif r > 0:
+        text += f", AR(1) ρ = {r:.2f} (a mean of n points counts as n/{inflation:.2g})"
+    else:
+        text += ", white (ρ = 0)"
+    return text + f", residuals beyond {HUBER:g} σ down-weighted (Huber)"
+
+
+def measurement_noise(m: Measurement) -> float:
+    """σ of a measurement (its unit): `noise_model(m).sigma`."""
+    return noise_model(m).sigma
+
+
+def _sigma(noise: Noise | float) -> float:
+    return noise.sigma if isinstance(noise, Noise) else float(noise)
+
+
+def _inflation(noise: Noise | float) -> float:
+    return noise.inflation if isinstance(noise, Noise) else 1.0
+
+
+# -- series ------------------------------------------------------------------------------------------
 @singledispatch
 def _groups(m: Measurement) -> list[np.ndarray]:
     """Row indices of each series of a measurement, in the order of its x."""
@@ -55,20 +321,64 @@ def _(m: Step) -> list[np.ndarray]:
 
 @_groups.register
 def _(m: FlowCurve) -> list[np.ndarray]:
-    return _series_by(m, m.currents)
+    return _series_by(m)
 
 
 @_groups.register
 def _(m: FieldCurve) -> list[np.ndarray]:
-    return _series_by(m, np.delete(m.currents, m.varied, axis=1))  # the currents of every other coil
+    return _series_by(m)
 
 
-def _series_by(m: FlowCurve | FieldCurve, setting: np.ndarray) -> list[np.ndarray]:
-    """Rows with equal `setting` rows, each series sorted by x."""
-    _, index = np.unique(setting, axis=0, return_inverse=True)
+def _series_by(m: FlowCurve | FieldCurve) -> list[np.ndarray]:
+    """Rows of each nominal setting (`nominal_settings`), each series sorted by x."""
+    _, index = nominal_settings(m)
     x = abscissa(m)
     return [rows[np.argsort(x[rows], kind="stable")]
-            for rows in (np.nonzero(index.ravel() == k)[0] for k in range(index.max() + 1))]
+            for rows in (np.nonzero(index == k)[0] for k in range(int(index.max()) + 1 if len(index) else 0))]
+
+
+def nominal_settings(m: FlowCurve | FieldCurve) -> tuple[np.ndarray, np.ndarray]:
+    """The nominal coil currents of each series of `m`: ((k, n_coils) A, each row's setting index (n,)).
+
+    Per coil, sorted currents closer than max(CURRENT_TOLERANCE × its largest |I| in the file,
+    CURRENT_TOLERANCE_MIN) are one nominal current, their mean (0 when that is within the
+    tolerance of 0: the off state); a cluster wider than twice the tolerance is cut, so a slow
+    ramp does not chain into one setting. A field curve's varied coil is its abscissa, not a setting:
+    its column is nan.
+    """
+    currents = np.asarray(m.currents, dtype=float)
+    n, n_coils = currents.shape
+    skip = m.varied if isinstance(m, FieldCurve) else -1
+    labels = np.zeros((n, n_coils), dtype=int)
+    nominal: list[np.ndarray] = []
+    for c in range(n_coils):
+        if c == skip:
+            nominal.append(np.array([math.nan]))
+            continue
+        labels[:, c], values = _clusters(currents[:, c])
+        nominal.append(values)
+    keys, index = np.unique(labels, axis=0, return_inverse=True)
+    settings = np.array([[nominal[c][k[c]] for c in range(n_coils)] for k in keys]).reshape(len(keys), n_coils)
+    return settings, np.asarray(index).ravel()
+
+
+def _clusters(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each value's cluster (0, 1, … in increasing order) and each cluster's nominal value (see nominal_settings)."""
+    if not len(values):
+        return np.zeros(0, dtype=int), np.zeros(0)
+    tol = max(CURRENT_TOLERANCE * float(np.max(np.abs(values))), CURRENT_TOLERANCE_MIN)
+    order = np.argsort(values, kind="stable")
+    ordered = values[order]
+    cluster = np.zeros(len(values), dtype=int)
+    first = ordered[0]
+    for k in range(1, len(ordered)):
+        new = ordered[k] - ordered[k - 1] >= tol or ordered[k] - first >= 2 * tol
+        cluster[k] = cluster[k - 1] + new
+        first = ordered[k] if new else first
+    labels = np.empty(len(values), dtype=int)
+    labels[order] = cluster
+    means = np.array([float(np.mean(ordered[cluster == k])) for k in range(cluster[-1] + 1)])
+    return labels, np.where(np.abs(means) < tol, 0.0, means)
 
 
 @singledispatch
@@ -97,26 +407,32 @@ def observed(m: Measurement) -> np.ndarray:
     return m.values
 
 
-def measurement_noise(m: Measurement) -> float:
-    """σ of a measurement (its unit): as given with the data, else pooled over its series from the data.
+# -- robust residuals and the gap ------------------------------------------------------------------------
+def robust_residuals(r: np.ndarray) -> np.ndarray:
+    """Huber pseudo-residuals of whitened residuals `r` (r/σ): sign(r)·sqrt(2ρ_H(r)), c = HUBER.
 
-    A tiny floor keeps exact (noise-free) data usable.
+    r itself within ±HUBER, sign(r)·sqrt(2c|r| − c²) beyond; their squares sum to twice the Huber loss,
+    and the map is continuously differentiable, so least squares on them is a Huber fit.
     """
-    given = getattr(m, "noise", None)
-    if given is not None:
-        return float(given)
-    y, x = observed(m), abscissa(m)
-    deviations = []
-    for rows in _groups(m):
-        if len(rows) >= 3:
-            s = noise_level(x[rows], y[rows])
-            if math.isfinite(s):
-                deviations.append((s, len(rows)))
-    floor = 1e-9 * float(np.max(np.abs(y)) or 1.0)
-    if not deviations:
-        return floor
-    pooled = math.sqrt(sum(s**2 * n for s, n in deviations) / sum(n for _, n in deviations))
-    return max(pooled, floor)
+    r = np.asarray(r, dtype=float)
+    a = np.abs(r)
+    return np.where(a <= HUBER, r, np.sign(r) * np.sqrt(np.maximum(2 * HUBER * a - HUBER**2, 0.0)))
+
+
+def huber_mean(r: np.ndarray, sigma: float) -> float:
+    """Huber M-estimate of the mean of `r` (its unit) at noise σ `sigma`: clipped at HUBER·σ around itself."""
+    r = np.asarray(r, dtype=float)
+    if not len(r) or not sigma > 0:
+        return float(np.mean(r)) if len(r) else math.nan
+    mu = float(np.median(r))
+    c = HUBER * sigma
+    for _ in range(50):
+        dev = r - mu
+        step = float(np.clip(dev, -c, c).mean())
+        mu += step / max(float((np.abs(dev) < c).mean()), 0.5)
+        if abs(step) <= 1e-6 * sigma:
+            break
+    return mu
 
 
 @dataclass(frozen=True)
@@ -124,23 +440,29 @@ class Gap:
     """Model − data on one measurement (its unit), and relative to its noise."""
 
     n: int
-    rms: float
+    rms: float  # plain RMS residual, the data's unit
     max_abs: float
-    noise: float
+    noise: float  # σ
     runs_z: float  # Wald–Wolfowitz runs test of the residual signs: ≪ −3 means long same-sign stretches
+    robust: float = math.nan  # RMS of the Huber pseudo-residuals of residual/σ (σ units)
 
     @property
     def normalised(self) -> float:
-        """RMS residual over the noise σ: about 1 when the model is within the noise."""
-        return self.rms / self.noise
+        """The residual over the noise σ, about 1 when the model is within the noise: the RMS of the Huber
+        pseudo-residuals (0.999 for Gaussian noise, 1.13 for Student-t(3) at its core scale); plain RMS/σ
+        when not recorded."""
+        return self.robust if math.isfinite(self.robust) else self.rms / self.noise
 
 
-def gap(residual: np.ndarray, noise: float, order: np.ndarray | None = None) -> Gap:
-    """The `Gap` of model − data `residual` (its unit) at noise σ `noise`; `order` (by x) is the runs test's."""
+def gap(residual: np.ndarray, noise: Noise | float, order: np.ndarray | None = None) -> Gap:
+    """The `Gap` of model − data `residual` (its unit) at `noise` (a `Noise` or σ); `order` (by x) is the
+    runs test's."""
     r = np.asarray(residual, dtype=float)
     if order is not None:
         r = r[order]
-    return Gap(len(r), float(np.sqrt(np.mean(r**2))), float(np.max(np.abs(r))), noise, runs_z(r))
+    sigma = _sigma(noise)
+    robust = float(np.sqrt(np.mean(robust_residuals(r / sigma) ** 2))) if len(r) and sigma > 0 else math.nan
+    return Gap(len(r), float(np.sqrt(np.mean(r**2))), float(np.max(np.abs(r))), sigma, runs_z(r), robust)
 
 
 def runs_z(r: np.ndarray) -> float:
@@ -156,6 +478,7 @@ def runs_z(r: np.ndarray) -> float:
     return float((runs - mean) / math.sqrt(var)) if var > 0 else math.nan
 
 
+# -- systematic regions -------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Region:
     """A stretch of one measurement where the model is off by more than the noise explains."""
@@ -193,11 +516,13 @@ def _ms(t: float) -> str:
     return f"{t * 1e3:.3g}"
 
 
-def systematic_regions(m: Measurement, model: np.ndarray, noise: float, coil_names: tuple[str, ...]) -> list[Region]:
-    """Regions of `m` where the mean residual model − data is beyond Z_SYSTEMATIC standard errors.
+def systematic_regions(m: Measurement, model: np.ndarray, noise: Noise | float,
+                       coil_names: tuple[str, ...]) -> list[Region]:
+    """Regions of `m` where the robust mean residual model − data is beyond Z_SYSTEMATIC standard errors.
 
     Each series is cut into bins (time decades for steps, thirds of the range
     otherwise); neighbouring flagged bins of the same sign form one region.
+    `noise` is a `Noise` (σ and the inflation of a mean) or a white-noise σ.
     """
     y, x = observed(m), abscissa(m)
     residual = np.asarray(model) - y
@@ -220,8 +545,10 @@ def systematic_regions(m: Measurement, model: np.ndarray, noise: float, coil_nam
     return out
 
 
-def _z(r: np.ndarray, noise: float) -> float:
-    return float(np.mean(r) * math.sqrt(len(r)) / noise)
+def _z(r: np.ndarray, noise: Noise | float) -> float:
+    """Huber mean of `r` over its standard error σ·sqrt(inflation/n)."""
+    sigma = _sigma(noise)
+    return float(huber_mean(r, sigma) * math.sqrt(len(r) / _inflation(noise)) / (sigma * _HUBER_PSI_SD))
 
 
 @singledispatch
@@ -307,7 +634,16 @@ def _setting(m: Measurement, rows: np.ndarray, coil_names: tuple[str, ...]) -> s
 
 @_setting.register
 def _(m: FlowCurve, rows: np.ndarray, coil_names: tuple[str, ...]) -> str:
-    currents = m.currents[rows[0]]
+    settings, index = nominal_settings(m)
+    currents = settings[index[rows[0]]]
     if not np.any(currents):
         return "off state"
     return ", ".join(f"I_{n} = {i:.3g} A" for n, i in zip(coil_names, currents, strict=True) if i)
+
+
+@_setting.register
+def _(m: FieldCurve, rows: np.ndarray, coil_names: tuple[str, ...]) -> str:
+    settings, index = nominal_settings(m)
+    currents = settings[index[rows[0]]]
+    return ", ".join(f"I_{n} = {i:.3g} A" for n, i in zip(coil_names, currents, strict=True)
+                     if math.isfinite(i) and i)
