@@ -21,12 +21,25 @@ to reach a current i is t(i) = ∫₀ⁱ L_d(i') / (V − R·i') di'. The weight
 95 % time is governed by L_d near the final current, not by L_d(0) and not by
 the secant inductance that a FEMM user divides by R.
 
+Self-heating: a winding may warm while its current flows. Its resistance
+then follows R_k(t) = R_k(T0 + ΔT_k(t)) with ΔT_k(t) = rise·(1 − e^(−t/τ_th)),
+the first-order thermal response to a heating power held constant from
+t = 0; copper's resistivity is linear in T, so R_k(t) = R_k + ΔR_k·(1 − e^(−t/τ_th))
+with ΔR_k = R_k(T0 + rise) − R_k(T0) exactly. The currents then obey
+V = (R(t) + Rs)·i + L_d(i)·di/dt: they rise on the electrical time constant
+(ms) towards about V/(R_k + Rs) and sag on τ_th (s) to V/(R_k + ΔR_k + Rs).
+The separated quadrature no longer holds, so a heated coil is integrated
+(Radau, which takes steps of a sizeable part of τ_th once the electrical
+rise is over).
+
 Quantities along a response (gap field, |H| profiles) come from `along`, and
 `StepResponse.times` reads 63.2 % / 95 % times off any such signal.
 """
 
 from __future__ import annotations
 
+import bisect
+import itertools
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -47,6 +60,7 @@ RANGE_MARGIN = 1e-6  # of each axis span: how far past the table's edge integrat
 RTOL = 1e-9
 ATOL_REL = 1e-11  # × the current scale (A)
 N_SAMPLES = 2001  # uniform samples added to the solver's own steps
+SUBSTEPS = 4  # a heated run's samples added inside each solver step
 
 InductanceFn = Callable[[np.ndarray], np.ndarray]
 
@@ -57,7 +71,9 @@ class StepResponse:
 
     `t` in s; `currents` in A, shape (n_t, N) in the order of `coil_names`;
     `driven` the coils whose voltage stepped; `steady` the currents V/(R + Rs)
-    the run settles to (A).
+    the run settles to (A). A heated winding settles at its hot resistance,
+    so `steady` is the hot V/(R_hot + Rs) and the current passes it (and
+    nearly reaches the cold V/(R + Rs)) before sagging back to it.
     """
 
     t: np.ndarray
@@ -79,7 +95,9 @@ class StepResponse:
         MrvalveError. A level the signal never reaches gives nan (also when the
         signal ends where it started). Between samples the crossing is
         interpolated linearly. For a signal starting at zero the fractions are
-        those of its final value (t63 at 1 − 1/e = 63.2 %, t95 at 95 %).
+        those of its final value (t63 at 1 − 1/e = 63.2 %, t95 at 95 %). With
+        a heated winding the final value is the hot one and the times are the
+        first crossings of its fractions, during the electrical rise.
         """
         s = np.asarray(signal, dtype=float)
         if s.shape != self.t.shape:
@@ -110,18 +128,26 @@ def step_response(
     source_resistance: Mapping[str, float] | None = None,
     duration: float | None = None,
     initial: Mapping[str, float] | None = None,
+    hot_resistance: Mapping[str, float] | None = None,
+    thermal_time_constant: Mapping[str, float] | None = None,
 ) -> StepResponse:
     """Currents after stepping the coil voltages (V) from the `initial` currents (A, default 0).
 
     `resistance` (Ω) defaults to the table's winding resistances and
     `source_resistance` (Ω) to 0 for every coil left out; ``math.inf`` opens a
-    coil. Coils not in `voltages` are held at 0 V. With `duration` (s) left
-    None the run goes on until every current is within SETTLE_RTOL of the
-    largest steady or initial current from its steady value V/(R + Rs); it
-    gives up after CAP_FACTOR × τ_max, where τ_max is the largest eigenvalue of
-    L_d over the table divided by the smallest R + Rs (an upper bound of the
-    slowest time constant of the linear circuit). A current leaving the
-    table's range stops the run with a MrvalveError naming the coil.
+    coil. Coils not in `voltages` are held at 0 V. A coil in `hot_resistance`
+    (Ω) heats: its winding resistance runs from `resistance` at t = 0 to the
+    hot one as R + (R_hot − R)·(1 − e^(−t/τ)), τ (s) from
+    `thermal_time_constant` (give both for the same coils). With `duration`
+    (s) left None the run goes on until every current is within SETTLE_RTOL of
+    the largest steady or initial current from its steady value V/(R_hot + Rs)
+    (with heating: no earlier than the thermal settling time, when the
+    quasi-static current V/(R(t) + Rs) is within half that of it); it gives up
+    after CAP_FACTOR × τ_max past that time, where τ_max is the largest
+    eigenvalue of L_d over the table divided by the smallest cold R + Rs (an
+    upper bound of the slowest time constant of the linear circuit). A
+    current leaving the table's range stops the run with a MrvalveError
+    naming the coil.
     """
     names = table.coil_names
     r = _per_coil(names, resistance if resistance is not None else table.resistance, None, "resistance")
@@ -129,27 +155,163 @@ def step_response(
     v = _per_coil(names, voltages, 0.0, "voltages")
     i0 = _per_coil(names, initial or {}, 0.0, "initial")
     closed = _closed_coils(names, rs, v, i0, voltages)
-    r_total = r[closed] + rs[closed]
-    steady = np.zeros(len(names))
-    steady[closed] = v[closed] / r_total
-    _check_inside(table, steady, "the steady current V/(R + Rs)")
+    circuit = _circuit(names, r, rs, hot_resistance or {}, thermal_time_constant or {}, closed)
+    cold, steady = np.zeros(len(names)), np.zeros(len(names))
+    cold[closed] = v[closed] / circuit.cold
+    steady[closed] = v[closed] / circuit.hot
+    _check_inside(table, cold, "the steady current V/(R + Rs)")
+    if circuit.heated:
+        _check_inside(table, steady, "the hot steady current V/(R_hot + Rs)")
     _check_inside(table, i0, "the initial current")
     lmat = _inductance_function(table)
-    scale = max(float(np.max(np.abs(steady))), float(np.max(np.abs(i0))))
-    if np.max(np.abs(i0 - steady)) <= SETTLE_RTOL * scale or scale == 0.0:
+    scale = max(float(np.max(np.abs(cold))), float(np.max(np.abs(i0))))
+    warms = bool(np.any((circuit.rise != 0.0) & (v[closed] != 0.0)))
+    if (np.max(np.abs(i0 - steady)) <= SETTLE_RTOL * scale and not warms) or scale == 0.0:
         raise MrvalveError("the initial currents already equal the steady currents: nothing steps")
-    if len(closed) == 1:
-        t, alone = _single_coil(table, lmat, int(closed[0]), float(r_total[0]), i0, float(steady[closed[0]]),
+    if len(closed) == 1 and not circuit.heated:
+        t, alone = _single_coil(table, lmat, int(closed[0]), float(circuit.cold[0]), i0, float(steady[closed[0]]),
                                 scale, duration)
         currents = np.zeros((len(t), len(names)))
         currents[:, closed[0]] = alone
     else:
-        sol = _integrate(table, lmat, closed, r_total, v[closed], i0, steady, scale, duration)
-        t = np.unique(np.concatenate([sol.t, np.linspace(0.0, sol.t[-1], N_SAMPLES)]))
+        rhs, jac = _equations(table, lmat, closed, circuit, v[closed], i0, cold)
+        sol = _integrate(table, lmat, rhs, jac, closed, circuit, v[closed], i0, steady, scale, duration)
+        t = np.unique(np.concatenate([_refined(sol.t) if circuit.heated else sol.t,
+                                      np.linspace(0.0, sol.t[-1], N_SAMPLES)]))
         currents = np.zeros((len(t), len(names)))
         currents[:, closed] = sol.sol(t).T
     driven = tuple(n for n in names if n in voltages)
     return StepResponse(t, currents, names, driven, steady)
+
+
+def _refined(t: np.ndarray, between: int = SUBSTEPS) -> np.ndarray:
+    """The solver's steps t (s) with `between` evenly spaced instants added inside each.
+
+    A heated run's large steps leave the uniform samples sparse over its fast
+    electrical rise; these keep linear interpolation of the dense output
+    (`times`, reconcile's resampling) within ~1e-5 of the step there.
+    """
+    fractions = np.arange(between + 1) / (between + 1)
+    inner = (t[:-1, None] + np.diff(t)[:, None] * fractions).ravel()
+    return np.concatenate([inner, t[-1:]])
+
+
+@dataclass(frozen=True)
+class _Circuit:
+    """The closed coils' circuit resistance R + Rs (Ω) over time: cold + ΔR·(1 − e^(−t/τ)) for heated windings."""
+
+    cold: np.ndarray  # Ω, R + Rs at the configured temperature
+    rise: np.ndarray  # Ω, ΔR = R_hot − R (0 for a coil that does not heat)
+    tau: np.ndarray  # s, thermal time constants (1 where rise is 0)
+
+    @property
+    def heated(self) -> bool:
+        return bool(np.any(self.rise != 0.0))
+
+    @property
+    def hot(self) -> np.ndarray:
+        """R_hot + Rs (Ω): what the circuit tends to."""
+        return self.cold + self.rise
+
+    def at(self, t: float) -> np.ndarray:
+        """R(t) + Rs (Ω) at t (s); exactly `cold` when nothing heats."""
+        if not self.heated:
+            return self.cold
+        return self.cold - self.rise * np.expm1(-t / self.tau)
+
+    def settle_time(self, v: np.ndarray, tol: float) -> float:
+        """When (s) every driven quasi-static current V/(R(t) + Rs) is within `tol` (A) of V/(R_hot + Rs); 0 if
+        nothing heats.
+
+        |V/(R(t) + Rs) − V/(R_hot + Rs)| <= |V|·ΔR·e^(−t/τ)/((R + Rs)(R_hot + Rs)).
+        """
+        sag = np.abs(v) * np.abs(self.rise) / (self.cold * self.hot)
+        times = [tau * math.log(a / tol) for a, tau in zip(sag, self.tau, strict=True) if a > tol]
+        return max(times, default=0.0)
+
+
+def _circuit(names: tuple[str, ...], r: np.ndarray, rs: np.ndarray, hot: Mapping[str, float],
+             tau: Mapping[str, float], closed: np.ndarray) -> _Circuit:
+    """The closed coils' `_Circuit` from the per-coil hot resistances (Ω) and thermal time constants (s)."""
+    if set(hot) != set(tau):
+        odd = sorted(set(hot) ^ set(tau))
+        raise MrvalveError(f"give hot_resistance and thermal_time_constant for the same coils, not only for "
+                           f"{', '.join(odd)}")
+    r_hot = _per_coil(names, hot, math.nan, "hot_resistance")
+    taus = _per_coil(names, tau, 1.0, "thermal_time_constant")
+    heated = np.isfinite(r_hot)
+    for k in np.nonzero(heated)[0]:
+        if not r_hot[k] > 0.0:
+            raise MrvalveError(f"hot_resistance: coil {names[k]!r} needs a positive resistance, not {r_hot[k]:g} Ω")
+        if not (taus[k] > 0.0 and math.isfinite(taus[k])):
+            raise MrvalveError(f"thermal_time_constant: coil {names[k]!r} needs a positive time, not {taus[k]:g} s")
+    rise = np.where(heated, r_hot - r, 0.0)[closed]
+    return _Circuit(r[closed] + rs[closed], rise, np.where(rise != 0.0, taus[closed], 1.0))
+
+
+Rhs = Callable[[float, np.ndarray], np.ndarray]
+
+
+def _equations(table: Table, lmat: InductanceFn, closed: np.ndarray, circuit: _Circuit, v: np.ndarray,
+               i0: np.ndarray, cold: np.ndarray) -> tuple[Rhs, Rhs | None]:
+    """(di/dt, its Jacobian or None) of the closed coils: di/dt = L_d(i)⁻¹·(V − (R(t) + Rs)·i), in A/s.
+
+    Several coils: the table's L_d matrix, interpolated linearly (by hand when
+    heated, see `_fast_inductance`), and a finite-difference Jacobian. One (heated) coil: the Hermite L_d of
+    `_hermite_inductance`, as the quadrature path uses, so a heated and an
+    unheated coil see the same inductance; in scalar arithmetic with the
+    exact Jacobian, which makes a 30 s run take a few hundred steps in ~0.3 s.
+    """
+    lo, hi = _bounds(table)
+    if len(closed) > 1:
+        full = i0.copy()
+        matrix = _fast_inductance(table, lmat) if circuit.heated else lmat  # unheated: today's runs, bit for bit
+        block, low, high = np.ix_(closed, closed), lo[closed], hi[closed]
+
+        def rhs(t, y):
+            full[closed] = np.clip(y, low, high)
+            return np.linalg.solve(matrix(full)[block], v - circuit.at(t) * y)
+
+        return rhs, None
+    k = int(closed[0])
+    hermite = _hermite_inductance(table, lmat, k, i0)
+    if np.any(hermite(np.linspace(min(i0[k], cold[k]), max(i0[k], cold[k]), 2001)) <= 0.0):
+        raise MrvalveError(f"the table's incremental inductance of coil {table.coil_names[k]!r} is not positive")
+    inductance = _scalar_piecewise(hermite)
+    r0, dr, tau, vk, low, high = (float(circuit.cold[0]), float(circuit.rise[0]), float(circuit.tau[0]),
+                                  float(v[0]), float(lo[k]), float(hi[k]))
+
+    def scalar_rhs(t, y):
+        r = r0 - dr * math.expm1(-t / tau)
+        return np.array([(vk - r * y[0]) / inductance(min(max(y[0], low), high))[0]])
+
+    def jac(t, y):
+        r = r0 - dr * math.expm1(-t / tau)
+        ell, slope = inductance(min(max(y[0], low), high))
+        return np.array([[-r / ell - (vk - r * y[0]) * slope / ell**2]])
+
+    return scalar_rhs, jac
+
+
+def _scalar_piecewise(poly) -> Callable[[float], tuple[float, float]]:
+    """(p(x), p'(x)) of a scipy PPoly at a float x, by bisection and Horner (10× faster than calling it).
+
+    Outside its breakpoints the end pieces extrapolate, as PPoly does.
+    """
+    xs = poly.x.tolist()
+    pieces = poly.c.T.tolist()  # per piece, the coefficients of (x − x_j)^m, highest power first
+    last = len(xs) - 2
+
+    def value_and_slope(x):
+        j = min(max(bisect.bisect_right(xs, x) - 1, 0), last)
+        d = x - xs[j]
+        value, slope = 0.0, 0.0
+        for c in pieces[j]:
+            slope = slope * d + value
+            value = value * d + c
+        return value, slope
+
+    return value_and_slope
 
 
 def _single_coil(table: Table, lmat: InductanceFn, k: int, r_total: float, i0: np.ndarray, steady: float,
@@ -220,27 +382,26 @@ def _closed_coils(names: tuple[str, ...], rs: np.ndarray, v: np.ndarray, i0: np.
     return np.nonzero(~open_)[0]
 
 
-def _integrate(table: Table, lmat: InductanceFn, closed: np.ndarray, r_total: np.ndarray, v: np.ndarray,
-               i0: np.ndarray, steady: np.ndarray, scale: float, duration: float | None) -> OptimizeResult:
-    """Integrate the closed coils' currents (A) over time (s); stop on leaving the table or on settling."""
+def _integrate(table: Table, lmat: InductanceFn, rhs: Rhs, jac: Rhs | None, closed: np.ndarray,
+               circuit: _Circuit, v: np.ndarray, i0: np.ndarray, steady: np.ndarray, scale: float,
+               duration: float | None) -> OptimizeResult:
+    """Integrate the closed coils' currents (A) over time (s) from `_equations`; stop on leaving the table or on
+    settling (`lmat`, the table's L_d matrix, bounds the time constant)."""
     lo, hi = _bounds(table)
-    full = i0.copy()
-
-    def rhs(_t, y):
-        full[closed] = np.clip(y, lo[closed], hi[closed])
-        return np.linalg.solve(lmat(full)[np.ix_(closed, closed)], v - r_total * y)
-
     events = _range_events(closed, lo, hi)
     if duration is None:
-        settle = _settle_event(steady[closed], SETTLE_RTOL * scale)
-        t_end = CAP_FACTOR * _tau_bound(table, lmat, closed, r_total)
+        tol = SETTLE_RTOL * scale
+        warm = circuit.settle_time(v, 0.5 * tol)
+        settle = _settle_event(steady[closed], tol, warm)
+        t_end = CAP_FACTOR * _tau_bound(table, lmat, closed, circuit.cold) + warm
         events = [*events, settle]
     else:
         if duration <= 0:
             raise MrvalveError(f"duration must be positive, not {duration:g} s")
         t_end = float(duration)
+    options = {} if jac is None else {"jac": jac}
     sol = solve_ivp(rhs, (0.0, t_end), i0[closed], method="Radau", dense_output=True, events=events,
-                    rtol=RTOL, atol=ATOL_REL * scale)
+                    rtol=RTOL, atol=ATOL_REL * scale, **options)
     if not sol.success:
         raise MrvalveError(f"the step response failed to integrate: {sol.message}")
     _raise_if_left_table(table, sol, closed)
@@ -260,9 +421,11 @@ def _range_events(closed: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> list[Ca
     return events
 
 
-def _settle_event(target: np.ndarray, tol: float) -> Callable:
-    def settled(_t, y):
-        return float(np.max(np.abs(y - target))) - tol
+def _settle_event(target: np.ndarray, tol: float, not_before: float = 0.0) -> Callable:
+    """Terminal event: every current within `tol` (A) of `target`, and t (s) past `not_before` when that is > 0."""
+    def settled(t, y):
+        gap = float(np.max(np.abs(y - target))) - tol
+        return gap if not_before == 0.0 else max(gap, tol * (not_before - t) / not_before)
     settled.terminal, settled.direction = True, -1
     return settled
 
@@ -310,6 +473,12 @@ def incremental_inductance(table: Table, currents: Mapping[str, float]) -> np.nd
 
 
 def _inductance_function(table: Table) -> InductanceFn:
+    interp = grid_interpolator(table.axes, _inductance_stack(table))
+    return lambda point: interp(np.asarray(point, dtype=float).reshape(1, -1))[0]
+
+
+def _inductance_stack(table: Table) -> np.ndarray:
+    """The L_d matrix (H) at every grid node, shape table.shape + (N, N)."""
     names = table.coil_names
     n = len(names)
     stack = np.zeros(table.shape + (n, n))
@@ -318,8 +487,37 @@ def _inductance_function(table: Table) -> InductanceFn:
         for b in range(a + 1, n):
             mutual = _mutual(table, names[a], names[b])
             stack[..., a, b] = stack[..., b, a] = mutual
-    interp = grid_interpolator(table.axes, stack)
-    return lambda point: interp(np.asarray(point, dtype=float).reshape(1, -1))[0]
+    return stack
+
+
+def _fast_inductance(table: Table, lmat: InductanceFn) -> InductanceFn:
+    """`lmat` (linear interpolation of L_d, extrapolating) at one point, by hand: equal to round-off, 2–3× faster.
+
+    Falls back to `lmat` for an axis with a single current.
+    """
+    axes = [np.asarray(a, dtype=float) for a in table.axes]
+    if any(len(a) < 2 for a in axes):
+        return lmat
+    stack = _inductance_stack(table)
+    n = stack.shape[-1]
+    flat = stack.reshape(-1, n * n)
+    lists = [a.tolist() for a in axes]
+    strides = np.cumprod([1] + [len(a) for a in axes[:0:-1]])[::-1].tolist()  # C order of the node index
+    corners = list(itertools.product((0, 1), repeat=len(axes)))
+
+    def at(point):
+        base, weights = 0, [1.0] * len(corners)
+        offsets = [0] * len(corners)
+        for d, (grid, x) in enumerate(zip(lists, np.asarray(point, dtype=float).tolist(), strict=True)):
+            j = min(max(bisect.bisect_right(grid, x) - 1, 0), len(grid) - 2)
+            w = (x - grid[j]) / (grid[j + 1] - grid[j])
+            base += j * strides[d]
+            for m, corner in enumerate(corners):
+                weights[m] *= w if corner[d] else 1.0 - w
+                offsets[m] += corner[d] * strides[d]
+        return (np.array(weights) @ flat[[base + o for o in offsets]]).reshape(n, n)
+
+    return at
 
 
 def _mutual(table: Table, a: str, b: str) -> np.ndarray:

@@ -14,7 +14,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, Polygon
 
-from ..coil import Wire
+from ..coil import Wire, copper_resistivity
 
 
 @dataclass(frozen=True)
@@ -46,6 +46,26 @@ class Winding:
 
 
 @dataclass(frozen=True)
+class CoilHeating:
+    """Self-heating of a winding during a supply step that starts at t = 0 (s).
+
+    The winding warms above its configured temperature by
+    ΔT(t) = rise·(1 − e^(−t/τ)): the first-order lumped thermal response
+    C·dΔT/dt = P − ΔT/R_th to a heating power P held constant from t = 0,
+    with rise = P·R_th (K) and τ = R_th·C (s). The rise is prescribed, not
+    computed from I²R; it enters only the step response (the resistance
+    used everywhere else stays at the configured temperature).
+    """
+
+    rise: float  # K, the final temperature rise
+    time_constant: float  # s, the thermal time constant τ
+
+    def temperature_rise(self, t: np.ndarray | float) -> np.ndarray:
+        """ΔT (K) at times `t` (s) after the step."""
+        return self.rise * -np.expm1(-np.asarray(t, dtype=float) / self.time_constant)
+
+
+@dataclass(frozen=True)
 class Coil:
     """An independently driven coil (one circuit), possibly of several windings."""
 
@@ -58,6 +78,16 @@ class Coil:
     current: float | None  # A, the configured operating current
     supply_voltage: float | None  # V
     source_resistance: float  # Ω, driver/supply resistance in series
+    heating: CoilHeating | None = None  # self-heating during a supply step (step response only)
+
+    @property
+    def hot_resistance(self) -> float:
+        """Winding resistance (Ω) at temperature_c + the heating's rise (copper's linear law): what a long step
+        tends to; `resistance` without heating."""
+        if self.heating is None or self.heating.rise == 0.0:
+            return self.resistance
+        hot = self.temperature_c + self.heating.rise
+        return self.resistance * copper_resistivity(hot) / copper_resistivity(self.temperature_c)
 
     @property
     def turns(self) -> int:

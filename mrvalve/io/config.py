@@ -22,6 +22,7 @@ from ..design import Design, config_hash, magnetics_hash
 from ..errors import ConfigError, MrvalveWarning
 from ..geometry.model import (
     Coil,
+    CoilHeating,
     Geometry,
     Probe,
     Region,
@@ -137,7 +138,8 @@ def _settings(section: Section) -> FdSettings:
 
 # -- coils ---------------------------------------------------------------------------
 _COIL_KEYS = ("name", "region", "windings", "turns", "wire", "fill", "current", "supply",
-              "temperature_C", "polarity")
+              "temperature_C", "heating", "polarity")
+_HEATING_KEYS = ("rise_K", "time_constant_s")
 _COVERED_RTOL = 1e-9  # a region with less than this share of its area left is wholly covered
 
 
@@ -252,6 +254,30 @@ def _coil_temperature(sec: Section) -> float:
     return t
 
 
+def _coil_heating(sec: Section, temperature: float) -> CoilHeating | None:
+    """The self-heating during a supply step, ``heating: {rise_K: 40, time_constant_s: 12}``; None when absent.
+
+    rise_K (K, >= 0) is the final rise above temperature_C, time_constant_s
+    (s, > 0) the thermal time constant; both are required. A hot temperature
+    outside copper's usual range warns as temperature_C does.
+    """
+    if not sec.has("heating"):
+        return None
+    heat = sec.mapping("heating")
+    heat.reject_unknown(_HEATING_KEYS)
+    rise = heat.number("rise_K", nonnegative=True, unit="K")
+    tau = heat.number("time_constant_s", positive=True, unit="s")
+    lo, hi = wires.COPPER_USUAL_RANGE_C
+    if rise > 0.0 and not lo <= temperature + rise <= hi:
+        where = sec.source.where(keypath.child(heat.path, "rise_K"))
+        warnings.warn(
+            f"{where}: {heat.path}.rise_K: the winding would reach {temperature + rise:g} °C, outside copper's "
+            f"usual {lo:g}…{hi:g} °C range; the linear resistivity law and the enamel are doubtful there",
+            MrvalveWarning, stacklevel=2,
+        )
+    return CoilHeating(rise=rise, time_constant=tau)
+
+
 def _check_windings_alone(sec: Section) -> None:
     """A coil gives region and turns, or a windings list, not both."""
     for key in ("region", "turns"):
@@ -286,6 +312,7 @@ def _coil(spec: _CoilSpec, windings: tuple[Winding, ...], regions: list[Region])
         current=current,
         supply_voltage=voltage,
         source_resistance=supply.number("source_resistance", 0.0, nonnegative=True),
+        heating=_coil_heating(sec, temperature),
     )
 
 
