@@ -38,7 +38,8 @@ def pressure_drop_for(spec: EvalSpec, annulus: Annulus, flows, z, h) -> Pressure
     """ΔP (Pa) of `flows` (m³/s) with the |H| profile (z m, h A/m), every configured correction included."""
     fluid, hyd = spec.fluid, spec.hydraulics
     return pressure_drop(hyd.model, np.atleast_1d(flows), annulus, z, h, fluid.yield_stress, fluid.viscosity_law,
-                         field_loss_flow=hyd.field_loss_flow, offset=hyd.offset, **model_options(spec))
+                         field_loss_flow=hyd.field_loss_flow, field_loss_form=hyd.field_loss_form,
+                         field_loss_exponent=hyd.field_loss_exponent, offset=hyd.offset, **model_options(spec))
 
 
 def valve_slope(spec: EvalSpec, annulus: Annulus, flow: float, z, h) -> float:
@@ -68,7 +69,8 @@ def lagged_field_dp(spec: EvalSpec, annulus: Annulus, table: Table, probe: str, 
         span = field_dp[-1] - field_dp[0]
         progress = (field_dp - field_dp[0]) / span if span != 0 else np.ones_like(field_dp)
         slope = s_off + (s_on - s_off) * np.clip(progress, 0.0, 1.0)
-    return pressure_build_up(t, field_dp, slope, fluid.chain_time, hyd.compliance)
+    return pressure_build_up(t, field_dp, slope, fluid.chain_time, hyd.compliance, fluid.chain_slow_time,
+                             fluid.chain_slow_fraction)
 
 
 def _clip(table: Table, currents) -> list[float]:
@@ -106,14 +108,18 @@ def supply_step(design: Design, table: Table, voltages: dict[str, float],
 
     Coils not in `voltages` stay open-circuit (switch off, flyback diode
     blocking), so they carry no current; the driven coils see their winding
-    and source resistances (Ω). `duration` (s): see `step_response`.
+    and source resistances (Ω). A coil with `heating` warms during the step: its winding resistance rises
+    from `resistance` to `hot_resistance` with the heating's thermal time constant. `duration` (s): see
+    `step_response` (left None, a heated coil runs until its thermal sag has settled too).
     """
     coils = design.geometry.coils
     sub = table.slice({c.name: 0.0 for c in coils if c.name not in voltages})
     keep = sub.coil_names
+    heated = [c for c in coils if c.name in keep and c.hot_resistance != c.resistance]
     resp = step_response(sub, voltages, resistance={c.name: c.resistance for c in coils if c.name in keep},
                          source_resistance={c.name: c.source_resistance for c in coils if c.name in keep},
-                         duration=duration)
+                         duration=duration, hot_resistance={c.name: c.hot_resistance for c in heated},
+                         thermal_time_constant={c.name: c.heating.time_constant for c in heated})
     return sub, resp
 
 

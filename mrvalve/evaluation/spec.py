@@ -9,7 +9,12 @@ fluid:                 # defaults: the gap fluid material's data
   density: 3050        # kg/m³
   yield_stress: {model: carlson, phi: 0.32, carrier: 1.0, saturate_at: 40000}   # or model: table, points: [[H, τ], ...]
   shear_thinning: {onset_per_s: 2.0e4, index: 0.3}   # bingham only: η(γ̇) = η0 (1 + γ̇/γ̇c)^(−index)
+  #   form: rational (above, the default) | power_law: η0·min(1, (γ̇/γ̇c)^(−index))
+  #   | carreau: η0 (1 + (γ̇/γ̇c)²)^(−index/2) | cross: η∞ + (η0 − η∞)/(1 + (γ̇/γ̇c)^index),
+  #     infinite_shear_ratio: η∞/η0 (default 0) | thesis: scale·(1.1e-4·γ̇)^(−0.3), scale in Pa·s (eq. 21)
   chain_time_ms: 0     # first-order lag of the fluid's own field response
+  chain_slow_time_ms: 0     # a second, slow chain lag τ_s ...
+  chain_slow_fraction: 0    # ... carrying this fraction a: step 1 − (1−a)e^(−t/τ) − a·e^(−t/τ_s)
 hydraulics:
   model: bingham       # bingham | grobler | shear_thinning
   c: yang              # bingham: a number, yang (flow-dependent) or exact
@@ -20,6 +25,8 @@ hydraulics:
   blocking_flow_lps: 0.005
   response_flow_lps: 0.2
   field_loss_flow_lps: null    # field part / (1 + Q/Q_c): chains broken by the flow
+  field_loss_form: rational    # rational: / (1 + (Q/Q_c)^m) | exponential: × exp(−Q/Q_c)
+  field_loss_exponent: 1       # m of the rational form
   offset_bar: 0                # constant ΔP offset (sensor zero, seal friction)
   compliance_ml_per_bar: 0     # upstream volume / bulk modulus: lag of the pressure build-up
 response:              # switching responses
@@ -35,12 +42,15 @@ requirements:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from ..design import Design
+from ..errors import ConfigError
+from ..hydraulics.annulus import FIELD_LOSS_FORMS
 from ..hydraulics.rheology import Viscosity, YieldStress
-from ..io.yamlsource import Section, Source
+from ..io.yamlsource import Section, Source, load_yaml
 from ..units import BAR, KAPM, LPS, MM, MS
 
 REQUIREMENT_KINDS = {
@@ -63,6 +73,8 @@ class FluidSpec:
     yield_stress: YieldStress
     thinning: Viscosity | None = None  # η(γ̇) law replacing `viscosity` when the fluid shear-thins
     chain_time: float = 0.0  # s, first-order lag of the field-induced stress
+    chain_slow_time: float = 0.0  # s, the slow second chain lag
+    chain_slow_fraction: float = 0.0  # the fraction of the field-induced stress behind the slow lag
 
     @property
     def viscosity_law(self) -> float | Viscosity:
@@ -81,6 +93,8 @@ class HydraulicsSpec:
     blocking_flow: float  # m³/s
     response_flow: float  # m³/s
     field_loss_flow: float | None = None  # m³/s, Q_c of the field part's 1/(1 + Q/Q_c)
+    field_loss_form: str = "rational"  # rational: 1/(1 + (Q/Q_c)^m) | exponential: exp(−Q/Q_c)
+    field_loss_exponent: float = 1.0  # m of the rational form
     offset: float = 0.0  # Pa
     compliance: float = 0.0  # m³/Pa, V/β upstream of the valve
 
@@ -119,7 +133,28 @@ class EvalSpec:
 
 
 def eval_spec(design: Design) -> EvalSpec:
-    """Validate the evaluator's sections of a design's config."""
+    """Validate the evaluator's sections of a design's config; an error names the file:line of its key."""
+    try:
+        return _eval_spec(design)
+    except ConfigError as exc:
+        raise _at_line(exc, design) from None
+
+
+def _at_line(exc: ConfigError, design: Design) -> ConfigError:
+    """`exc` placed at its key's line when the design is its config file as written (read again only here)."""
+    path = Path(design.source)
+    if not path.is_file():
+        return exc
+    try:
+        root = load_yaml(path)
+    except ConfigError:
+        return exc
+    if root.data != design.raw:
+        return exc
+    return ConfigError(exc.key, exc.message, root.source.where(exc.key))
+
+
+def _eval_spec(design: Design) -> EvalSpec:
     root = Section(design.raw, "", Source(design.source))
     fluid_material = _gap_fluid(design)
     states = _states(root, design)
@@ -153,27 +188,61 @@ def _gap_fluid(design: Design):
 
 
 def _fluid(sec: Section, material) -> FluidSpec:
-    sec.reject_unknown(("viscosity", "density", "yield_stress", "shear_thinning", "chain_time_ms"))
+    sec.reject_unknown(("viscosity", "density", "yield_stress", "shear_thinning", "chain_time_ms",
+                        "chain_slow_time_ms", "chain_slow_fraction"))
     default_eta = material.extra("viscosity_pa_s") if material is not None else None
     default_rho = material.extra("density_kg_m3") if material is not None else None
     if not sec.has("viscosity") and default_eta is None:
         raise sec.error("is required: the gap fluid's material has no viscosity_pa_s", "viscosity")
     eta = sec.number("viscosity", default_eta, positive=True, unit="Pa·s")
     rho = sec.number("density", default_rho if default_rho is not None else 3000.0, positive=True, unit="kg/m³")
+    chain_time = sec.number("chain_time_ms", 0.0, nonnegative=True, unit="ms") * MS
+    slow_time, slow_fraction = _slow_chain(sec, chain_time)
     return FluidSpec(eta, rho, _yield_stress(sec.mapping("yield_stress", {}), material),
-                     thinning=_thinning(sec, eta),
-                     chain_time=sec.number("chain_time_ms", 0.0, nonnegative=True, unit="ms") * MS)
+                     thinning=_thinning(sec, eta), chain_time=chain_time, chain_slow_time=slow_time,
+                     chain_slow_fraction=slow_fraction)
+
+
+def _slow_chain(sec: Section, chain_time: float) -> tuple[float, float]:
+    """(τ_s in s, fraction a) of the slow chain lag; both 0 when it is off."""
+    fraction = sec.number("chain_slow_fraction", 0.0, nonnegative=True)
+    if fraction > 1.0:
+        raise sec.error(f"must be in [0, 1] (got {fraction})", "chain_slow_fraction")
+    slow = sec.number("chain_slow_time_ms", 0.0, nonnegative=True, unit="ms") * MS
+    if fraction == 0.0:
+        return slow, 0.0
+    if slow <= 0.0:
+        raise sec.error("must be positive when chain_slow_fraction is set (ms)", "chain_slow_time_ms")
+    if chain_time <= 0.0:
+        raise sec.error("must be positive when chain_slow_fraction is set: the fast lag (ms)", "chain_time_ms")
+    return slow, fraction
+
+
+THINNING_FORMS: tuple[str, ...] = ("rational", "power_law", "carreau", "cross", "thesis")
+_THINNING_KEYS = {"rational": ("onset_per_s", "index"), "power_law": ("onset_per_s", "index"),
+                  "carreau": ("onset_per_s", "index"), "cross": ("onset_per_s", "index", "infinite_shear_ratio"),
+                  "thesis": ("scale",)}
+_THINNING_LAWS = {"rational": Viscosity.thinning, "power_law": Viscosity.plateau, "carreau": Viscosity.carreau}
 
 
 def _thinning(sec: Section, eta: float) -> Viscosity | None:
     if not sec.has("shear_thinning"):
         return None
     sub = sec.mapping("shear_thinning")
-    sub.reject_unknown(("onset_per_s", "index"))
+    form = sub.string("form", "rational", choices=THINNING_FORMS)
+    sub.reject_unknown(("form",) + _THINNING_KEYS[form])
+    if form == "thesis":
+        return Viscosity.eq21(sub.number("scale", 1.0, positive=True, unit="Pa·s"))
     index = sub.number("index", positive=True)
     if index >= 1.0:
         raise sub.error("must be below 1 so that the shear stress still grows with shear rate", "index")
-    return Viscosity.thinning(eta, sub.number("onset_per_s", positive=True, unit="1/s"), index)
+    onset = sub.number("onset_per_s", positive=True, unit="1/s")
+    if form != "cross":
+        return _THINNING_LAWS[form](eta, onset, index)
+    ratio = sub.number("infinite_shear_ratio", 0.0, nonnegative=True)
+    if ratio >= 1.0:
+        raise sub.error(f"must be below 1: η∞ = ratio·η0 (got {ratio})", "infinite_shear_ratio")
+    return Viscosity.cross(eta, onset, index, eta_inf=ratio * eta)
 
 
 def _yield_stress(sec: Section, material) -> YieldStress:
@@ -232,7 +301,8 @@ def _flows(sec: Section, key: str, default: dict) -> np.ndarray:
 
 def _hydraulics(sec: Section) -> HydraulicsSpec:
     sec.reject_unknown(("model", "c", "C", "extra_length", "minor_loss_k", "flow_lps", "blocking_flow_lps",
-                        "response_flow_lps", "field_loss_flow_lps", "offset_bar", "compliance_ml_per_bar"))
+                        "response_flow_lps", "field_loss_flow_lps", "field_loss_form", "field_loss_exponent",
+                        "offset_bar", "compliance_ml_per_bar"))
     model = sec.string("model", "bingham", choices=("bingham", "grobler", "shear_thinning"))
     default_c = {"bingham": "yang", "grobler": 2.0, "shear_thinning": 0.7}[model]
     c: float | str = default_c
@@ -246,6 +316,7 @@ def _hydraulics(sec: Section) -> HydraulicsSpec:
             c = sec.number("c", positive=True)
     if sec.has("C") and model != "shear_thinning":
         raise sec.error("the fitted scale C belongs to model shear_thinning (eq. 19)", "C")
+    loss_form, loss_exponent = _field_loss_form(sec)
     return HydraulicsSpec(
         model=model,
         c=c,
@@ -256,9 +327,20 @@ def _hydraulics(sec: Section) -> HydraulicsSpec:
         blocking_flow=sec.number("blocking_flow_lps", 0.005, positive=True, unit="L/s") * LPS,
         response_flow=sec.number("response_flow_lps", 0.2, positive=True, unit="L/s") * LPS,
         field_loss_flow=_optional(sec, "field_loss_flow_lps", "L/s", LPS, positive=True),
+        field_loss_form=loss_form,
+        field_loss_exponent=loss_exponent,
         offset=sec.number("offset_bar", 0.0, unit="bar") * BAR,
         compliance=sec.number("compliance_ml_per_bar", 0.0, nonnegative=True, unit="mL/bar") * 1e-6 / BAR,
     )
+
+
+def _field_loss_form(sec: Section) -> tuple[str, float]:
+    """(form, exponent m) of the field loss with flow: rational 1/(1 + (Q/Q_c)^m) or exponential exp(−Q/Q_c)."""
+    form = sec.string("field_loss_form", "rational", choices=FIELD_LOSS_FORMS)
+    exponent = sec.number("field_loss_exponent", 1.0, positive=True)
+    if form != "rational" and sec.has("field_loss_exponent"):
+        raise sec.error(f"belongs to field_loss_form rational (the form is {form})", "field_loss_exponent")
+    return form, exponent
 
 
 def _optional(sec: Section, key: str, unit: str, factor: float, positive: bool = False) -> float | None:

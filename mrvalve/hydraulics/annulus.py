@@ -39,10 +39,13 @@ minor losses K·ρ·v²/2, v = Q/(wg), are added to the viscous part (``minor_k`
 
 Corrections found by reconciling with measurements (all off by default)
 -----------------------------------------------------------------------
-* a thinning plastic viscosity in the bingham model (``Viscosity.thinning``): η(γ̇) at
-  the wall shear rate of each flow replaces η in the viscous term and in Yang's c;
-* ``field_loss_flow`` Q_c: the field part is divided by 1 + Q/Q_c (chains broken by the
-  flow, so the field-induced drop falls at high flow);
+* a thinning plastic viscosity in the bingham model (a `Viscosity` of one of
+  ``rheology.THINNING_KINDS``: the rational, plateau power-law, Carreau, Cross or eq.-21
+  law): η(γ̇) at the wall shear rate of each flow replaces η in the viscous term and in
+  Yang's c;
+* ``field_loss_flow`` Q_c: the field part falls with flow (chains broken by the flow), by
+  `field_loss_factor`: 1/(1 + (Q/Q_c)^m) (``"rational"``, m = 1 by default) or
+  exp(−Q/Q_c) (``"exponential"``);
 * ``offset``: a constant ΔP0 added to the total (a sensor zero or seal-friction offset).
 
 Zero flow
@@ -63,9 +66,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import brentq
 
-from .rheology import THESIS_VISCOSITY, Viscosity, YieldStress, require_finite, require_positive
+from .rheology import THESIS_VISCOSITY, THINNING_KINDS, Viscosity, YieldStress, require_finite, require_positive
 
 MODELS: tuple[str, ...] = ("bingham", "grobler", "shear_thinning")
+FIELD_LOSS_FORMS: tuple[str, ...] = ("rational", "exponential")
 C_MODES: tuple[str, ...] = ("yang", "exact")
 
 YANG_C0: float = 2.07  # Yang et al. (2002): c = 2.07 + 12Qη/(12Qη + 0.4wg²τy)
@@ -109,7 +113,8 @@ def _plastic_viscosity(viscosity: float | Viscosity | None) -> float:
         return float(law.eta)
     if law.k == 0.0:
         return float(law.a)
-    raise ValueError("viscosity: the bingham model needs a constant (Newtonian) viscosity")
+    raise ValueError(f"viscosity: the bingham model needs a constant (Newtonian) viscosity or a thinning plastic "
+                     f"law ({', '.join(THINNING_KINDS)}), not a {law.kind} law")
 
 
 @dataclass(frozen=True)
@@ -393,13 +398,16 @@ def pressure_drop(
     density: float | None = None,
     weights: ArrayLike | None = None,
     field_loss_flow: float | None = None,
+    field_loss_form: str = "rational",
+    field_loss_exponent: float = 1.0,
     offset: float = 0.0,
 ) -> PressureDrop:
     """Pressure drop (Pa) of flows ``q`` (m³/s, ≥ 0) through ``annulus`` with the field profile (z, h).
 
     ``model`` is ``"bingham"``, ``"grobler"`` or ``"shear_thinning"`` (see the module text).
     ``viscosity`` is the fluid's plastic viscosity η in Pa·s (a number) or a `Viscosity`
-    law.  The bingham model needs a constant η (a number or a Newtonian `Viscosity`).  The
+    law.  The bingham model needs a constant η (a number or a Newtonian `Viscosity`) or a
+    thinning plastic viscosity (`Viscosity.is_plastic_law`).  The
     grobler and shear_thinning models carry their own law (Grobler's power law from
     ``grobler``; the thesis' eq. 21): they ignore a plain number or ``None`` and use
     their law unless a `Viscosity` instance is passed, which replaces it.  ``c`` defaults
@@ -407,8 +415,9 @@ def pressure_drop(
     grobler, 0.7 for shear_thinning.  ``scale_C`` is the thesis' fitted scale C of eq. 19 (shear_thinning
     only).  ``minor_k`` (sum of the minor-loss coefficients K) with ``density`` (kg/m³)
     adds K·ρ·v²/2, v = Q/(wg), to the viscous part.  ``weights`` (m) replace the trapezoid
-    rule over ``z``.  ``field_loss_flow`` (m³/s) divides the field part by 1 + Q/Q_c;
-    ``offset`` (Pa) is added to the total.
+    rule over ``z``.  ``field_loss_flow`` Q_c (m³/s) multiplies the field part by
+    `field_loss_factor` of ``field_loss_form`` and ``field_loss_exponent`` (1/(1 + Q/Q_c) by
+    default); ``offset`` (Pa) is added to the total.
 
     Equations: Phillips (thesis eq. 2.5) with Yang's or the exact c (docs/data_sources.md
     §4), Grobler (thesis eq. 2.6), the thesis' final model (eqs. 19–21); minor losses as in
@@ -434,8 +443,9 @@ def pressure_drop(
     g, L = annulus.gap, annulus.length
     rate = wall_shear_rate(flows, annulus)
 
-    if model == "bingham" and isinstance(viscosity, Viscosity) and viscosity.kind == "thinning":
-        eta_q = viscosity(rate)  # η at each flow's wall shear rate
+    if model == "bingham" and isinstance(viscosity, Viscosity) and viscosity.is_plastic_law:
+        eta_q = viscosity(rate)  # η at each flow's wall shear rate; Q·η → 0 at Q = 0 even where η(0) = ∞
+        eta_q = np.where(np.isfinite(eta_q), eta_q, 1.0)
         viscous = 2.0 * L / g * viscosity.stress(rate)
         field = _bingham_field(flows, tau, wts, annulus, eta_q, "yang" if c is None else c)
     elif model == "bingham":
@@ -454,10 +464,34 @@ def pressure_drop(
         field = np.full(flows.shape, c_value / g * float(np.dot(wts, tau)))
 
     viscous = viscous + minor_loss(flows, annulus, minor_k, density)
-    field = field / (1.0 + flows / require_positive(field_loss_flow, "field_loss_flow")) if field_loss_flow else field
+    if field_loss_flow:
+        field = field * field_loss_factor(flows, field_loss_flow, field_loss_form, field_loss_exponent)
     offset = require_finite(offset, "offset")
     return PressureDrop(total=np.asarray(viscous + field + offset), viscous=np.asarray(viscous),
                         field=np.asarray(field), offset=offset)
+
+
+def field_loss_factor(q: ArrayLike, flow: float, form: str = "rational", exponent: float = 1.0) -> np.ndarray:
+    """The fraction of the field-induced drop left at flows ``q`` (m³/s) by chains broken by the flow.
+
+    ``form`` ``"rational"``: 1/(1 + (Q/Q_c)^m), m = ``exponent`` > 0 (m = 1: 1/(1 + Q/Q_c));
+    ``"exponential"``: exp(−Q/Q_c) (``exponent`` must stay 1).  Q_c = ``flow`` in m³/s.
+    Both are 1 at Q = 0 and fall as 1 − Q/Q_c at Q ≪ Q_c (for m = 1).
+
+    >>> field_loss_factor([0.0, 1e-4], 1e-4).tolist(), round(float(field_loss_factor(1e-4, 1e-4, "exponential")), 6)
+    ([1.0, 0.5], 0.367879)
+    """
+    q = _flows(q)
+    q_c = require_positive(flow, "field_loss_flow")
+    m = require_positive(exponent, "field_loss_exponent")
+    if form == "exponential":
+        if m != 1.0:
+            raise ValueError(f"field_loss_exponent: only for the rational form (got {m} with exponential)")
+        return np.exp(-q / q_c)
+    if form != "rational":
+        raise ValueError(f"field_loss_form: must be one of {', '.join(FIELD_LOSS_FORMS)} (got {form!r})")
+    ratio = q / q_c
+    return 1.0 / (1.0 + (ratio if m == 1.0 else ratio**m))
 
 
 def _bingham_field(
@@ -644,6 +678,7 @@ __all__ = [
     "blocking_pressure",
     "bingham_gradient_exact",
     "field_limit",
+    "field_loss_factor",
     "field_saturation_flow",
     "minor_loss",
     "pressure_drop",

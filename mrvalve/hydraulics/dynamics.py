@@ -6,7 +6,9 @@ lags sit between it and a pressure gauge (both off by default):
 
 * chain formation — the particle chains of the fluid need time to form and
   break: the field-induced stress follows its static value with a
-  first-order lag τ_f (a fluid property, a few ms for carbonyl-iron fluids);
+  first-order lag τ_f (a fluid property, a few ms for carbonyl-iron fluids), or with two
+  (`chain_lag`): a fast τ_f and a slow τ_s carrying the fraction a, so a step gives
+  1 − (1 − a)e^(−t/τ_f) − a·e^(−t/τ_s);
 * compliance — the pump pushes a constant flow Q into a volume V of fluid
   with bulk modulus β upstream of the valve, C = V/β, so
   C·dP/dt = Q − Q_valve(P). Linearised about the quasi-static drop P_s(t),
@@ -45,21 +47,42 @@ def first_order_lag(t: ArrayLike, target: ArrayLike, tau: ArrayLike | float) -> 
     return y
 
 
+def chain_lag(t: ArrayLike, target: ArrayLike, fast: float, slow: float = 0.0,
+              slow_fraction: float = 0.0) -> np.ndarray:
+    """(1 − a)·lag(u, τ_f) + a·lag(u, τ_s): `target` u through two parallel first-order lags.
+
+    `t` in s; `fast` τ_f and `slow` τ_s in s (0: no lag); `slow_fraction` a in [0, 1].
+    Exact for piecewise-linear u (each `first_order_lag` is); a = 0 is the single lag τ_f.
+    """
+    if not 0.0 <= slow_fraction <= 1.0:
+        raise ValueError(f"slow_fraction: must be in [0, 1] (got {slow_fraction})")
+    fast_part = first_order_lag(t, target, fast)
+    if slow_fraction == 0.0:
+        return fast_part
+    return (1.0 - slow_fraction) * fast_part + slow_fraction * first_order_lag(t, target, slow)
+
+
 def pressure_build_up(
     t: ArrayLike,
     field_dp: ArrayLike,
     slope: ArrayLike | float,
     chain_time: float = 0.0,
     compliance: float = 0.0,
+    chain_slow_time: float = 0.0,
+    chain_slow_fraction: float = 0.0,
 ) -> np.ndarray:
     """Field-induced ΔP (Pa) a gauge sees after the switch, from the quasi-static one `field_dp` (Pa).
 
     `t` in s; `slope` ∂ΔP/∂Q of the whole valve at the flow (Pa·s/m³, per
-    sample or one value); `chain_time` τ_f in s; `compliance` C = V/β in m³/Pa.
+    sample or one value); `chain_time` τ_f in s, with the slow chain lag `chain_slow_time`
+    τ_s (s) of fraction `chain_slow_fraction` (`chain_lag`); `compliance` C = V/β in m³/Pa.
     The viscous part is constant at constant flow, so lagging the total is
     lagging the field part.
     """
-    chained = first_order_lag(t, field_dp, chain_time) if chain_time > 0.0 else np.asarray(field_dp, dtype=float)
+    if chain_time > 0.0 or chain_slow_fraction > 0.0:
+        chained = chain_lag(t, field_dp, chain_time, chain_slow_time, chain_slow_fraction)
+    else:
+        chained = np.asarray(field_dp, dtype=float)
     if compliance <= 0.0:
         return chained
     return first_order_lag(t, chained, compliance * np.asarray(slope, dtype=float))

@@ -12,8 +12,16 @@ LORD MRF-132 curve "by trial and error" until it saturated at 40 kPa (its §6.2)
 Viscosity
 ---------
 ``Viscosity`` is Newtonian (the plastic viscosity of the Bingham model), a power law
-η = a·(p·γ̇)^(−k), or a thinning plastic viscosity η = η0·(1 + γ̇/γ̇c)^(−k) that is
-Newtonian below the onset shear rate γ̇c and a power law well above it (``thinning``).
+η = a·(p·γ̇)^(−k), or one of the thinning plastic viscosities the bingham model accepts
+(``THINNING_KINDS``; η0 = ``eta``, γ̇c = ``onset``, k the index):
+
+* ``thinning``: η0·(1 + γ̇/γ̇c)^(−k), Newtonian below γ̇c and a power law well above it;
+* ``plateau``: η0·min(1, (γ̇/γ̇c)^(−k)), a power law with a Newtonian plateau below γ̇c;
+* ``carreau``: η0·(1 + (γ̇/γ̇c)²)^(−k/2) (Carreau, with k = 1 − n of his index n);
+* ``cross``: η∞ + (η0 − η∞)/(1 + (γ̇/γ̇c)^k), η∞ = ``eta_inf`` (Cross, 0 ≤ η∞ < η0);
+* ``eq21``: a·(p·γ̇)^(−k), the thesis' eq. 21 (p = 1.1e-4 s, k = 0.3) with a fitted scale a.
+
+For k < 1 each gives a shear stress η·γ̇ that grows with γ̇.
 Two published power laws are provided:
 
 * ``GROBLER_VISCOSITY``: a = 1 Pa·s, p = 1.3e-4 s, k = 0.51 (thesis eq. 2.6, the constants
@@ -48,7 +56,11 @@ CARRIER_CONSTANTS: dict[str, float] = {"hydrocarbon": 1.0, "water": 1.16, "silic
 PHI_MAX: float = 0.6  # upper bound of the iron volume fraction accepted (near random close packing)
 
 YIELD_KINDS: tuple[str, ...] = ("carlson", "table")
-VISCOSITY_KINDS: tuple[str, ...] = ("newtonian", "power_law", "thinning")
+THINNING_KINDS: tuple[str, ...] = ("thinning", "plateau", "carreau", "cross", "eq21")
+"""The η(γ̇) laws that replace the plastic viscosity of the bingham model."""
+VISCOSITY_KINDS: tuple[str, ...] = ("newtonian", "power_law") + THINNING_KINDS
+THESIS_P: float = 1.1e-4  # s, thesis eq. 21
+THESIS_K: float = 0.3  # thesis eq. 21
 
 
 def require_finite(value: object, name: str) -> float:
@@ -238,38 +250,51 @@ class Viscosity:
     ``kind="newtonian"``: η = ``eta`` (constant; the plastic viscosity of a Bingham fluid).
     ``kind="power_law"``: η = a·(p·γ̇)^(−k), a in Pa·s, p in s, 0 ≤ k < 1 (the defaults are
     Grobler's constants, thesis eq. 2.6).
-    ``kind="thinning"``: η = eta·(1 + γ̇/onset)^(−k), eta in Pa·s, onset in 1/s, 0 ≤ k < 1.
+    The thinning kinds (``THINNING_KINDS``, see the module text) take eta = η0 in Pa·s,
+    onset = γ̇c in 1/s and 0 ≤ k < 1; ``cross`` also ``eta_inf`` = η∞ (Pa·s, 0 ≤ η∞ < η0);
+    ``eq21`` takes a (Pa·s), p (s) and k like a power law.
     A power law's η is infinite at γ̇ = 0 for k > 0; use ``stress``
     for η·γ̇, which is finite there.
     """
 
-    kind: str  # "newtonian" | "power_law" | "thinning"
+    kind: str  # "newtonian" | "power_law" | one of THINNING_KINDS
     eta: float | None = None  # Pa·s
     a: float = 1.0  # Pa·s
     p: float = 1.3e-4  # s
     k: float = 0.51
-    onset: float | None = None  # 1/s, thinning only
+    onset: float | None = None  # 1/s, the onset kinds only
+    eta_inf: float | None = None  # Pa·s, cross only
 
     def __post_init__(self) -> None:
         if self.kind not in VISCOSITY_KINDS:
             raise ValueError(f"kind: must be one of {', '.join(VISCOSITY_KINDS)} (got {self.kind!r})")
-        if self.kind == "thinning":
-            object.__setattr__(self, "eta", require_positive(self.eta, "eta"))
-            object.__setattr__(self, "onset", require_positive(self.onset, "onset"))
-            object.__setattr__(self, "k", _thinning_index(self.k))
+        if self.eta_inf is not None and self.kind != "cross":
+            raise ValueError("eta_inf: only for kind 'cross'")
+        if self.kind in _ONSET_KINDS:
+            self._check_onset_law()
             return
         if self.onset is not None:
-            raise ValueError("onset: only for kind 'thinning'")
+            raise ValueError(f"onset: only for kinds {', '.join(_ONSET_KINDS)}")
         if self.kind == "newtonian":
             if self.eta is None:
                 raise ValueError("eta: required for kind 'newtonian'")
             object.__setattr__(self, "eta", require_positive(self.eta, "eta"))
             return
         if self.eta is not None:
-            raise ValueError("eta: only for kind 'newtonian' (a power law uses a, p, k)")
+            raise ValueError(f"eta: only for kind 'newtonian' (a {self.kind} law uses a, p, k)")
         object.__setattr__(self, "a", require_positive(self.a, "a"))
         object.__setattr__(self, "p", require_positive(self.p, "p"))
         object.__setattr__(self, "k", _thinning_index(self.k))
+
+    def _check_onset_law(self) -> None:
+        object.__setattr__(self, "eta", require_positive(self.eta, "eta"))
+        object.__setattr__(self, "onset", require_positive(self.onset, "onset"))
+        object.__setattr__(self, "k", _thinning_index(self.k))
+        if self.kind == "cross":
+            eta_inf = require_finite(0.0 if self.eta_inf is None else self.eta_inf, "eta_inf")
+            if not 0.0 <= eta_inf < self.eta:
+                raise ValueError(f"eta_inf: must be in [0, eta = {self.eta}) Pa·s (got {eta_inf})")
+            object.__setattr__(self, "eta_inf", eta_inf)
 
     @classmethod
     def newtonian(cls, eta: float) -> Viscosity:
@@ -304,10 +329,54 @@ class Viscosity:
         """
         return cls("thinning", eta=eta, onset=onset, k=k)
 
+    @classmethod
+    def plateau(cls, eta: float, onset: float, k: float) -> Viscosity:
+        """η = eta·min(1, (γ̇/onset)^(−k)): a power law above `onset` (1/s), Newtonian eta (Pa·s) below.
+
+        >>> law = Viscosity.plateau(0.1, 1e3, 0.5)
+        >>> float(law(500.0)), float(law(4e3))  # the plateau, then 0.1·4^−0.5
+        (0.1, 0.05)
+        """
+        return cls("plateau", eta=eta, onset=onset, k=k)
+
+    @classmethod
+    def carreau(cls, eta: float, onset: float, k: float) -> Viscosity:
+        """Carreau's η = eta·(1 + (γ̇/onset)²)^(−k/2): eta in Pa·s, onset in 1/s, 0 ≤ k < 1.
+
+        >>> round(float(Viscosity.carreau(0.1, 1e3, 0.5)(1e3)), 6)  # 0.1·2^−0.25
+        0.08409
+        """
+        return cls("carreau", eta=eta, onset=onset, k=k)
+
+    @classmethod
+    def cross(cls, eta: float, onset: float, k: float, eta_inf: float = 0.0) -> Viscosity:
+        """Cross's η = eta_inf + (eta − eta_inf)/(1 + (γ̇/onset)^k): Pa·s, onset in 1/s, 0 ≤ k < 1.
+
+        >>> float(Viscosity.cross(0.1, 1e3, 0.5, eta_inf=0.02)(1e3))  # 0.02 + 0.08/2
+        0.06
+        """
+        return cls("cross", eta=eta, onset=onset, k=k, eta_inf=eta_inf)
+
+    @classmethod
+    def eq21(cls, a: float = 1.0, p: float = THESIS_P, k: float = THESIS_K) -> Viscosity:
+        """The thesis' eq. 21, η = a·(p·γ̇)^(−k) with a fitted scale a (Pa·s), as a bingham plastic viscosity.
+
+        a = 1 Pa·s, p = 1.1e-4 s, k = 0.3 is the thesis' law (`THESIS_VISCOSITY`).
+
+        >>> round(float(Viscosity.eq21(0.1)(1e4)), 6)  # 0.1·(1.1)^−0.3
+        0.097181
+        """
+        return cls("eq21", a=a, p=p, k=k)
+
     @property
     def is_newtonian(self) -> bool:
         """True when η does not depend on the shear rate."""
         return self.kind == "newtonian" or self.k == 0.0
+
+    @property
+    def is_plastic_law(self) -> bool:
+        """True for the laws that replace the bingham model's plastic viscosity (`THINNING_KINDS`)."""
+        return self.kind in THINNING_KINDS
 
     def __call__(self, shear_rate: ArrayLike) -> np.ndarray:
         """η in Pa·s at shear rate ``shear_rate`` (1/s, any shape; magnitudes are used).
@@ -320,8 +389,8 @@ class Viscosity:
         rate = np.abs(np.asarray(shear_rate, dtype=float))
         if self.kind == "newtonian":
             return np.full(rate.shape, self.eta)
-        if self.kind == "thinning":
-            return np.asarray(self.eta * (1.0 + rate / self.onset) ** (-self.k))
+        if self.kind in _ONSET_KINDS:
+            return np.asarray(_ONSET_LAWS[self.kind](self, rate / self.onset))
         with np.errstate(divide="ignore"):
             return np.asarray(self.a * (self.p * rate) ** (-self.k))
 
@@ -337,9 +406,22 @@ class Viscosity:
         0.0
         """
         rate = np.abs(np.asarray(shear_rate, dtype=float))
-        if self.kind != "power_law":
+        if self.kind not in ("power_law", "eq21"):
             return np.asarray(self(rate) * rate)
         return np.asarray(self.a * self.p ** (-self.k) * rate ** (1.0 - self.k))
+
+
+def _cross(law: Viscosity, x: np.ndarray) -> np.ndarray:
+    return law.eta_inf + (law.eta - law.eta_inf) / (1.0 + x**law.k)
+
+
+_ONSET_LAWS = {  # η of each onset kind at x = γ̇/γ̇c
+    "thinning": lambda law, x: law.eta * (1.0 + x) ** (-law.k),
+    "plateau": lambda law, x: law.eta * np.maximum(x, 1.0) ** (-law.k),
+    "carreau": lambda law, x: law.eta * (1.0 + x * x) ** (-0.5 * law.k),
+    "cross": _cross,
+}
+_ONSET_KINDS: tuple[str, ...] = tuple(_ONSET_LAWS)
 
 
 def _thinning_index(value: object) -> float:
