@@ -243,6 +243,7 @@ class TransientModel:
         idle: str = "diode",
         newton: NewtonSettings | None = None,
         keep_fields: bool = False,
+        times: Sequence[float] | None = None,
     ) -> TransientResult:
         """Step coil voltages (V) — or currents (A), ideal sources — at t = 0 from rest.
 
@@ -254,6 +255,10 @@ class TransientModel:
         mean step when that is smaller), capped at `max_step` (s) if given.
         `newton` defaults to the design's settings with the tolerance
         tightened to TOLERANCE. `keep_fields` keeps the nodal ψ of every sample.
+        `times` (s, increasing from 0 to `duration`) replaces the on phase's
+        geometric sample times (then `steps`, `first_step`, `max_step` apply
+        to the off phase only); neighbouring steps may differ by at most
+        MAX_STEP_RATIO.
         """
         t0 = time.perf_counter()
         if steps < 1 or not duration > 0:
@@ -261,7 +266,9 @@ class TransientModel:
                                f"(got {steps} steps over {duration:g} s)")
         on = _on_drives(self, voltages, currents or {}, idle)
         settings = _newton_settings(self, newton)
-        phases = [(on, step_times(duration, steps, _first_step(first_step, duration, steps), max_step))]
+        on_times = (step_times(duration, steps, _first_step(first_step, duration, steps), max_step)
+                    if times is None else _given_times(times, duration))
+        phases = [(on, on_times)]
         if switch_off is not None:
             off_duration = switch_off.duration or duration
             off_times = step_times(off_duration, steps, _first_step(first_step, off_duration, steps), max_step)
@@ -359,6 +366,18 @@ def step_times(duration: float, steps: int, first_step: float, max_step: float |
     q = 1.0 if excess(1.0) >= 0 else brentq(excess, 1.0, MAX_STEP_RATIO, xtol=1e-15, rtol=1e-15)
     t = np.concatenate([[0.0], np.cumsum(np.minimum(first_step * q**k, cap))])
     t[-1] = duration
+    return t
+
+
+def _given_times(times: Sequence[float], duration: float) -> np.ndarray:
+    """`times` (s) checked: from 0 to `duration`, increasing, neighbouring steps within MAX_STEP_RATIO."""
+    t = np.asarray(times, dtype=float)
+    h = np.diff(t)
+    if t.ndim != 1 or len(t) < 2 or t[0] != 0.0 or not math.isclose(t[-1], duration, rel_tol=1e-9) or np.any(h <= 0):
+        raise MrvalveError(f"times must increase from 0 to the duration {duration:g} s")
+    ratio = h[1:] / h[:-1]
+    if np.any(ratio > MAX_STEP_RATIO * (1 + 1e-9)):
+        raise MrvalveError(f"neighbouring time steps may grow by at most {MAX_STEP_RATIO:g}×")
     return t
 
 

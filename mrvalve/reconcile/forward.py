@@ -4,13 +4,21 @@ This is the evaluator's physics run at the measured conditions: the
 lookup table gives the gap field and the coils' λ(i); the pressure model,
 the step response (lumped, or the eddy-current solver when the config says
 so) and the pressure lags (hydraulics.dynamics) turn them into what a rig
-records. Tables are cached by the parts of the config the field depends on,
-so fitting a hydraulic or circuit effect never re-solves the field.
+records. Tables are cached by the parts of the config the field depends on
+and by their current axes (a rerun with data at higher currents gets its own
+table), so fitting a hydraulic or circuit effect never re-solves the field.
+Eddy-current runs (eddy.py) sample the step on a grid that resolves the
+lumped rise, are kept on disk in the cache folder, and along a family of
+conductivities (every conductor scaled together, or the steel alone) become
+the reduced model in σ from the second conductivity a fit asks for; the runs
+one prediction needs are made on `workers` processes.
 """
 
 from __future__ import annotations
 
 import copy
+import math
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import singledispatch
@@ -29,26 +37,32 @@ from ..evaluation.gap import (
     supply_step,
 )
 from ..evaluation.spec import EvalSpec, eval_spec
+from ..evaluation.transient import steel_conductivity
 from ..hydraulics.annulus import Annulus
 from ..io.config import design_from_dict
+from ..risetime import LEVELS, first_crossing
 from ..solve import point_solver
 from ..tables import Table, build_table, cached_table
 from ..tables.grid import REVERSE_REACH
+from .eddy import EddyRun, SigmaFamily, digest, region_conductivity, solve_all, step_grid
 from .measured import CurrentStep, FieldCurve, FlowCurve, Measurement, PressureStep, Static, Step
 
-TRANSIENT_STEPS = 40  # time steps of an eddy-current run (geometric from 1 µs): t63 within 1 % of 90 steps
 CURRENT_MARGIN = 1.3  # table reach beyond the largest measured or steady current
 POSITIVE_POINTS = 13  # table points from 0 A to the reach, per coil (step responses within ~0.6 %)
 NEGATIVE_POINTS = 2  # below 0 A for valves with several coils (induced currents)
+MAX_FAMILIES = 64  # eddy-current run families kept in memory (reduced ones are never dropped)
+WORKERS = 2  # processes for eddy-current runs by default (at most the CPU count)
+RIPPLE_BAND = 0.02  # of a table axis' span: rows of a ΔP–flow curve this close in current share pressure calls
 
 
 def field_hash(raw: dict) -> str:
-    """Hash of what the static field depends on: the magnetic sections without coil temperatures, supplies
-    and material conductivities."""
+    """Hash of what the static field depends on: the magnetic sections without coil temperatures, heating,
+    supplies and material conductivities."""
     magnetic = copy.deepcopy({k: raw[k] for k in MAGNETIC_SECTIONS if k in raw})
     for coil in magnetic.get("coils", []):
         coil.pop("temperature_C", None)
         coil.pop("supply", None)
+        coil.pop("heating", None)
     for spec in (magnetic.get("materials") or {}).values():
         if isinstance(spec, dict):
             spec.pop("conductivity", None)
@@ -69,13 +83,16 @@ class Context:
 class Forward:
     """Predictions of `measurements` (in SI, the data's quantity) for any config derived from one valve."""
 
-    def __init__(self, base: Design, measurements: Sequence[Measurement], cache_dir: str | Path | None = None):
+    def __init__(self, base: Design, measurements: Sequence[Measurement], cache_dir: str | Path | None = None,
+                 workers: int | None = None):
         self.base = base
+        self.workers = min(os.cpu_count() or 1, WORKERS) if workers is None else workers
         self.measurements = tuple(measurements)
         self.cache_dir = Path(cache_dir) if cache_dir is not None else None
         self.axes = table_axes(base, self.measurements)
         self._tables: dict[str, Table] = {}
-        self._transients: dict[tuple, object] = {}
+        self._families: dict[str, SigmaFamily] = {}
+        self._grids: dict[tuple, np.ndarray] = {}
 
     def context(self, raw: dict) -> Context:
         """`raw` (a config derived from the base valve) built, with its table (cached by `field_hash`)."""
@@ -86,8 +103,9 @@ class Forward:
                        gap_annulus(design, spec.hydraulics.extra_length, probe))
 
     def table(self, design: Design) -> Table:
-        """The lookup table of `design` on `axes`, built once per `field_hash` (and kept in `cache_dir`)."""
-        key = field_hash(design.raw)
+        """The lookup table of `design` on `axes`, built once per `field_hash` and axes (and kept in `cache_dir`:
+        a rerun with data at other currents builds its own table)."""
+        key = digest(field_hash(design.raw), *self.axes)
         if key not in self._tables:
             self._tables[key], _ = cached_table(design, self.cache_dir,
                                                 lambda: build_table(design, point_solver(design), self.axes), key)
@@ -107,6 +125,8 @@ class Forward:
                 key, flow = wants
                 if key not in steps or (flow is not None and steps[key] is None):
                     steps[key] = flow
+        if ctx.spec.response.model == "transient":
+            self._prefetch(ctx, list(steps))
         runs = {key: self._step(ctx, dict(key[0]), key[1], flow) for key, flow in steps.items()}
         return {k: _predicted(self.measurements[k], self, ctx, runs) for k in which}
 
@@ -117,27 +137,96 @@ class Forward:
         return (*_lumped_step(ctx, voltages, duration, flow), flow)
 
     def _transient_step(self, ctx: Context, voltages, duration, flow):
-        """The eddy-current run, cached by what it depends on; the pressure is worked out from its gap profiles."""
-        from ..evaluation.transient import eddy_current_model
-
-        coils = ctx.design.geometry.coils
-        key = (field_hash(ctx.design.raw), config_hash(ctx.design.raw.get("materials") or {}),
-               ctx.spec.response.steel_conductivity, tuple(sorted(voltages.items())), duration,
-               tuple((c.resistance, c.source_resistance) for c in coils))
-        if key not in self._transients:
-            model = eddy_current_model(ctx.design, ctx.spec)
-            run = model.step(voltages, duration * (1 + 1e-9), flow=ctx.spec.hydraulics.response_flow,
-                             steps=TRANSIENT_STEPS, idle="diode")
-            if len(self._transients) > 64:
-                self._transients.clear()
-            self._transients[key] = run
-        tr = self._transients[key]
+        """The eddy-current run (`_eddy_run`); the pressure is worked out from its gap profiles only at a flow."""
+        run = self._eddy_run(ctx, voltages, duration)
         if flow is None:
-            return tr.t, tr.currents, None
-        quasi_static = profile_field_dp(ctx.spec, ctx.annulus, flow, tr.gap_z, tr.gap_profile)
-        field = lagged_field_dp(ctx.spec, ctx.annulus, ctx.table, ctx.probe, flow, tr.t, quasi_static,
-                                tr.steady_currents)
-        return tr.t, tr.currents, _off_state(ctx, flow) + field
+            return run.t, run.currents, None
+        quasi_static = profile_field_dp(ctx.spec, ctx.annulus, flow, run.gap_z, run.gap_profile)
+        field = lagged_field_dp(ctx.spec, ctx.annulus, ctx.table, ctx.probe, flow, run.t, quasi_static,
+                                run.steady_currents)
+        return run.t, run.currents, _off_state(ctx, flow) + field
+
+    def _eddy_run(self, ctx: Context, voltages: dict[str, float], duration: float) -> EddyRun:
+        """The eddy-current step run of `ctx` on `step_grid`, from the family that serves it (`_family`)."""
+        family, scale = self._family(ctx, voltages, duration)
+        run = family.at(scale)
+        self._share_first(ctx, voltages, duration)
+        return run
+
+    def _family(self, ctx: Context, voltages: dict[str, float], duration: float) -> tuple[SigmaFamily, float]:
+        """(the family that serves `ctx`'s step, its scale s in S/m): of `_families_of`, the first whose
+        reduced model serves s, else the first (a direct run)."""
+        options = self._families_of(ctx, voltages, duration)
+        return next(((f, s) for f, s in options if f.eligible(s)), options[0])
+
+    def _families_of(self, ctx: Context, voltages: dict[str, float], duration: float) -> list[tuple]:
+        """The families `ctx`'s step belongs to, with its scale in each: every conductor scaled together
+        (s = max σ), and the steel alone with the other conductors as they are (s = the largest steel σ).
+
+        A family is one valve (`field_hash`), drive, duration, time grid,
+        circuit (loop resistances, diode directions), σ_0 and direction d.
+        """
+        sigma = region_conductivity(ctx.design, ctx.spec)
+        steel = set(steel_conductivity(ctx.design, 1.0))
+        grid = self._grid(ctx, voltages, duration)
+        base = (field_hash(ctx.design.raw), tuple(sorted(voltages.items())), duration, grid,
+                tuple((c.resistance, c.source_resistance, math.copysign(1.0, c.supply_voltage or 1.0), repr(c.heating))
+                      for c in ctx.design.geometry.coils))
+        out = []
+        for varied in (set(sigma), steel & set(sigma)):
+            scale = max((sigma[k] for k in varied), default=0.0)
+            direction = {k: sigma[k] / scale for k in varied} if scale > 0 else {}
+            fixed = {k: v for k, v in sigma.items() if k not in varied}
+            key = digest(*base, tuple(sorted((k, round(v, 9)) for k, v in direction.items())),
+                         tuple(sorted(fixed.items())))
+            if key not in self._families:
+                self._forget()
+                folder = self.cache_dir / "eddy" if self.cache_dir is not None else None
+                self._families[key] = SigmaFamily(key, (ctx.design, ctx.spec, dict(voltages), grid, direction),
+                                                  folder, fixed)
+            out.append((self._families[key], scale))
+        return out
+
+    def _forget(self) -> None:
+        """Past MAX_FAMILIES, drop the oldest families that never went reduced (each holds its design)."""
+        direct = [k for k, f in self._families.items() if not f.reduced]
+        for k in direct[:max(0, len(self._families) - MAX_FAMILIES)]:
+            del self._families[k]
+
+    def _share_first(self, ctx: Context, voltages: dict[str, float], duration: float) -> None:
+        """A direct run is the first run of every family of its config."""
+        options = self._families_of(ctx, voltages, duration)
+        done = next((f.first[1] for f, s in options if f.first is not None and math.isclose(f.first[0], s)), None)
+        for f, s in options:
+            if done is not None and f.first is None and s > 0:
+                f.store(("s", s), done)
+
+    def _prefetch(self, ctx: Context, steps: Sequence[tuple]) -> None:
+        """Make the solver runs the eddy-current steps `steps` (step keys) need, `workers` at a time."""
+        jobs = []
+        for voltages, duration in steps:
+            family, scale = self._family(ctx, dict(voltages), duration)
+            jobs.extend((family, label, s) for label, s in family.missing(scale))
+        solve_all(jobs, self.workers)
+        for voltages, duration in steps:
+            self._share_first(ctx, dict(voltages), duration)
+
+    def _grid(self, ctx: Context, voltages: dict[str, float], duration: float) -> np.ndarray:
+        """`step_grid` from the lumped response's 63 % / 95 % times of the driven coils (on the table)."""
+        key = (id(ctx.table), tuple(sorted(voltages.items())), duration,
+               tuple((c.resistance, c.source_resistance) for c in ctx.design.geometry.coils))
+        if key not in self._grids:
+            t, currents, _ = _lumped_step(ctx, voltages, duration, None)
+            t63, t95 = [], []
+            for name in voltages:
+                i = currents[:, ctx.table.coil_names.index(name)]
+                progress = i / i[-1] if i[-1] != 0 else np.zeros_like(i)
+                t63.append(first_crossing(t, progress, LEVELS[0]))
+                t95.append(first_crossing(t, progress, LEVELS[1]))
+            fast = min((x for x in t63 if math.isfinite(x)), default=0.1 * duration)
+            slow = max((x for x in t95 if math.isfinite(x)), default=0.3 * duration)
+            self._grids[key] = step_grid(duration, min(fast, 0.1 * duration), min(slow, duration))
+        return self._grids[key]
 
 
 Run = tuple[np.ndarray, np.ndarray, np.ndarray | None, float | None]  # see Forward._step
@@ -213,14 +302,51 @@ def _off_state(ctx: Context, flow: float) -> float:
 
 
 def _flow_curve(ctx: Context, m: FlowCurve) -> np.ndarray:
-    """Total ΔP (Pa) at each row's flow and coil currents, one pressure-model call per current setting."""
+    """Total ΔP (Pa) at each row's flow and its own coil currents.
+
+    Rows whose currents lie within RIPPLE_BAND of the table's span of each
+    other share the pressure-model calls: one at their mean currents and,
+    per coil whose current varies, two at the mean ± the largest deviation;
+    each row is read off the quadratic through them (per coil). Rows at equal
+    currents take one exact call.
+    """
     out = np.empty(len(m.flow))
-    settings, index = np.unique(m.currents, axis=0, return_inverse=True)
-    for k, currents in enumerate(settings):
+    span = np.array([a[-1] - a[0] for a in ctx.table.axes])
+    bins = np.floor(np.asarray(m.currents) / (RIPPLE_BAND * span)).astype(np.int64)
+    _, index = np.unique(bins, axis=0, return_inverse=True)
+    for k in range(int(index.max()) + 1 if len(index) else 0):
         rows = np.nonzero(index.ravel() == k)[0]
-        z, h = ctx.table.profile(ctx.probe, _inside(ctx.table, currents))
-        out[rows] = pressure_drop_for(ctx.spec, ctx.annulus, m.flow[rows], z, h).total
+        out[rows] = _group_drop(ctx, m.flow[rows], np.asarray(m.currents)[rows])
     return out
+
+
+def _group_drop(ctx: Context, flows: np.ndarray, currents: np.ndarray) -> np.ndarray:
+    """Total ΔP (Pa) of rows at `flows` (m³/s) and nearby `currents` (rows, A): quadratic per coil about the mean."""
+    centre = currents.mean(axis=0)
+    base = _drop_at(ctx, flows, centre)
+    drop = base.copy()
+    for j, axis in enumerate(ctx.table.axes):
+        d = float(np.max(np.abs(currents[:, j] - centre[j])))
+        if d == 0.0:
+            continue
+        nodes = (max(axis[0], centre[j] - d), centre[j], min(axis[-1], centre[j] + d))
+        ends = [_drop_at(ctx, flows, np.where(np.arange(len(centre)) == j, x, centre)) for x in (nodes[0], nodes[2])]
+        weights = _lagrange3(currents[:, j], nodes)
+        drop += weights[0] * (ends[0] - base) + weights[2] * (ends[1] - base)  # Σw = 1
+    return drop
+
+
+def _lagrange3(x: np.ndarray, nodes: tuple[float, float, float]) -> list[np.ndarray]:
+    """Weights of the quadratic through three distinct `nodes` at `x`."""
+    a, b, c = nodes
+    return [(x - b) * (x - c) / ((a - b) * (a - c)), (x - a) * (x - c) / ((b - a) * (b - c)),
+            (x - a) * (x - b) / ((c - a) * (c - b))]
+
+
+def _drop_at(ctx: Context, flows: np.ndarray, currents: np.ndarray) -> np.ndarray:
+    """Total ΔP (Pa) at `flows` (m³/s) with the table's gap profile at `currents` (A)."""
+    z, h = ctx.table.profile(ctx.probe, _inside(ctx.table, currents))
+    return pressure_drop_for(ctx.spec, ctx.annulus, flows, z, h).total
 
 
 def gap_field(table: Table, probe: str, currents) -> float:
