@@ -20,7 +20,7 @@ import numpy as np
 from ..design import Design
 from ..evaluation.spec import LPS, eval_spec
 from ..io.config import design_from_dict, load_design
-from .effects import EFFECTS
+from .effects import EFFECTS, sensor_readings
 from .forward import Forward
 from .measured import KINDS, CurrentStep, FieldCurve, FlowCurve, Measurement, PressureStep
 
@@ -33,10 +33,23 @@ PLAUSIBLE: dict[str, dict[str, tuple[float, float]]] = {
     "core_saturation": {"J_sat_T": (0.9, 1.4)},
     "eddy_currents": {"sigma_MS_m": (2.0, 8.0)},
     "coil_heating": {"dT_K": (30.0, 80.0)},
+    "coil_heating_transient": {"rise_K": (30.0, 80.0), "tau_s": (0.05, 0.2)},  # fast, to show in a 0.5 s record
+    "current_sensor_dead_time": {"delay_ms": (1.0, 6.0)},
+    "current_sensor_lag": {"tau_ms": (1.0, 5.0)},
+    "pressure_sensor_dead_time": {"delay_ms": (1.0, 6.0)},
+    "pressure_sensor_lag": {"tau_ms": (1.0, 5.0)},
     "source_resistance": {"R_s_ohm": (1.5, 5.0)},
     "fluid_compressibility": {"C_ml_per_bar": (0.05, 0.3)},
     "chain_formation": {"tau_ms": (3.0, 12.0)},
     "friction_offset": {"dp0_bar": (0.5, 2.0)},
+    # other forms of the families above; the onsets sit inside the campaign's wall shear rates (1.5e3–4e4 /s)
+    "shear_thinning_power_law": {"onset_per_s": (3e3, 1.5e4), "index": (0.25, 0.5)},
+    "shear_thinning_carreau": {"onset_per_s": (5e3, 3e4), "index": (0.3, 0.6)},
+    "shear_thinning_cross": {"onset_per_s": (2e3, 1e4), "index": (0.75, 0.95), "infinite_shear_ratio": (0.1, 0.3)},
+    "shear_thinning_thesis": {"scale": (0.06, 0.12)},  # η 0.10–0.2 Pa·s at 1.5e3 /s, 0.04–0.08 at 4e4 /s
+    "flow_field_loss_exponent": {"Q_c_lps": (0.1, 0.4), "m": (1.6, 2.5)},
+    "flow_field_loss_exponential": {"Q_c_lps": (0.25, 1.0)},
+    "chain_formation_two_time": {"tau_ms": (1.0, 4.0), "slow_ratio": (5.0, 20.0), "slow_fraction": (0.25, 0.5)},
 }
 
 
@@ -106,7 +119,7 @@ def synthesise(
     raw = design.raw
     for effect_id, values in hidden.items():
         raw = EFFECTS[effect_id].configured(raw, values, design)
-    predictions = Forward(design, templates, cache_dir).predict(raw)
+    predictions = sensor_readings(hidden, templates, Forward(design, templates, cache_dir).predict(raw))
     out = []
     for k, m in enumerate(templates):
         clean = predictions[k]
@@ -155,6 +168,18 @@ HIDDEN_EFFECT_CASES: dict[str, tuple[str, tuple[str, ...]]] = {
     "source_resistance": ("configs/dual_coil_051.yaml", (CurrentStep.kind,)),
     "fluid_compressibility": ("configs/original_single_coil.yaml", STEPS),
     "chain_formation": ("configs/original_single_coil.yaml", STEPS),
+    "shear_thinning_power_law": ("configs/original_single_coil.yaml", STATIC),
+    "shear_thinning_carreau": ("configs/original_single_coil.yaml", STATIC),
+    "shear_thinning_cross": ("configs/original_single_coil.yaml", STATIC),
+    "shear_thinning_thesis": ("configs/original_single_coil.yaml", STATIC),
+    "flow_field_loss_exponent": ("configs/original_single_coil.yaml", STATIC),
+    "flow_field_loss_exponential": ("configs/original_single_coil.yaml", STATIC),
+    "chain_formation_two_time": ("configs/original_single_coil.yaml", STEPS),
+    "coil_heating_transient": ("configs/dual_coil_051.yaml", (CurrentStep.kind,)),
+    "current_sensor_dead_time": ("configs/original_single_coil.yaml", STEPS),
+    "current_sensor_lag": ("configs/original_single_coil.yaml", STEPS),
+    "pressure_sensor_dead_time": ("configs/original_single_coil.yaml", STEPS),
+    "pressure_sensor_lag": ("configs/original_single_coil.yaml", STEPS),
 }
 """Which valve and which rig tests reveal each effect: the campaigns of the hidden-effect tests and benchmark."""
 
