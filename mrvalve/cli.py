@@ -516,9 +516,14 @@ def reconcile(
     max_effects: Annotated[int | None, typer.Option(metavar="N", help="name at most this many effects (default: "
                                                                       "the config's reconcile.max_effects, else "
                                                                       "3)")] = None,
-    effects: Annotated[str | None, typer.Option(metavar="IDS", help="comma-separated candidate effect ids "
-                                                                    "(default: all)")] = None,
+    effects: Annotated[str | None, typer.Option(metavar="IDS", help="comma-separated candidate effect ids or "
+                                                                    "families (default: all)")] = None,
     plot: Annotated[bool, typer.Option(help="write before/after figures")] = True,
+    time_budget: Annotated[float | None, typer.Option(metavar="SECONDS", help="stop the search after this wall "
+                                                                              "time with the best verdict so far "
+                                                                              "(default: the config's "
+                                                                              "reconcile.time_budget_s, else "
+                                                                              "none)")] = None,
 ) -> None:
     """Find where model and measurements disagree, name the missing effect, add it and show the gap shrink."""
     from .io.files import folder_lock
@@ -532,10 +537,9 @@ def reconcile(
         folder = writable_folder(out if out is not None else Path("results") / "reconcile" / design.name, "--out")
         measurements = read_measurements(data, [c.name for c in design.geometry.coils])
         candidates = [e.strip() for e in effects.split(",") if e.strip()] if effects else None
-        settings = reconcile_settings(design, max_effects, candidates)
+        settings = reconcile_settings(design, max_effects, candidates, time_budget)
         with folder_lock(folder, config), _status("reconcile", "fitting the baseline") as stage:
-            result = run_reconcile(design, measurements, settings, cache_dir=folder,
-                                   progress=lambda effect: stage(f"fitting {effect}"))
+            result = run_reconcile(design, measurements, settings, cache_dir=folder, progress=stage)
             info = summary(result)
             written = write_or_rescue(folder, lambda f: _reconcile_files(result, info, data, f, plot, cache=folder),
                                       "--out")

@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 
 from ..io.config import design_from_dict
-from ..reconcile.fit import Reconciliation
+from ..reconcile.fit import Reconciliation, sensor_readings
 from ..reconcile.forward import Forward
 from ..reconcile.measured import FieldCurve, FlowCurve, Measurement, Static, Step
-from ..reconcile.residuals import abscissa, observed
+from ..reconcile.residuals import HUBER, abscissa, nominal_settings, observed
 from .figure import finish_figure, pyplot
 
 DENSE = 300  # model samples per curve
@@ -27,7 +27,8 @@ def reconcile_plots(rec: Reconciliation, folder: str | Path, cache_dir=None) -> 
     curves = {}
     for name, fit in (("baseline", rec.baseline), ("reconciled", rec.final)):
         design = design_from_dict(fit.raw)
-        curves[name] = Forward(design, dense, cache_dir).predict(fit.raw)
+        model = Forward(design, dense, cache_dir).predict(fit.raw)
+        curves[name] = sensor_readings(fit.effects, fit.values, dense, model)
     written = [_measurement_plot(plt, rec, k, dense[k], {n: c[k] for n, c in curves.items()},
                                  folder / f"fit_{Path(m.label).stem}.png")
                for k, m in enumerate(rec.measurements)]
@@ -117,6 +118,10 @@ def _measurement_plot(plt, rec: Reconciliation, k: int, dense: Measurement, curv
     noise = rec.noise[k] * scale
     for model, fit, name in ((before, rec.baseline, "baseline"), (after, rec.final, "reconciled")):
         bottom.plot(x, (model - y) / noise, ".", ms=3, label=f"{name}: RMS {fit.datasets[k].gap.normalised:.2f} σ")
+    _discrepancy(bottom, m, x, (after - y) / noise, log)
+    for region in rec.final.datasets[k].regions:
+        span = x[list(region.rows)]
+        bottom.axvspan(span.min(), span.max(), color="tab:red", alpha=0.12, lw=0)
     bottom.axhline(0.0, color="k", lw=0.6)
     if log:
         top.set_xscale("log")
@@ -124,8 +129,27 @@ def _measurement_plot(plt, rec: Reconciliation, k: int, dense: Measurement, curv
     top.set_ylabel(f"{m.what} ({unit})")
     top.set_title(f"{m.label}: {rec.verdict[:90]}", fontsize=9)
     bottom.set_ylabel("(model − data)/σ")
+    bottom.legend(fontsize=7, loc="best")
     bottom.set_xlabel(xlabel)
     return finish_figure(plt, fig, [top, bottom], path)
+
+
+def _discrepancy(ax, m: Measurement, x: np.ndarray, whitened: np.ndarray, log: bool) -> None:
+    """The shape of what the reconciled model leaves, per series: a smoothing spline (GCV) of its residual/σ,
+    against log x for steps; red bands are the systematic regions that remain."""
+    from scipy.interpolate import make_smoothing_spline
+
+    for j, (rows, _) in enumerate(_series(m)):
+        xs = np.log(np.maximum(x[rows], 1e-9)) if log else x[rows]
+        order = np.argsort(xs, kind="stable")
+        xs, r = xs[order], np.clip(whitened[rows][order], -HUBER, HUBER)
+        keep = np.concatenate([[True], np.diff(xs) > 0])
+        if keep.sum() < 5:
+            continue
+        spline = make_smoothing_spline(xs[keep], r[keep])
+        grid = np.linspace(xs[keep][0], xs[keep][-1], 200)
+        ax.plot(np.exp(grid) if log else grid, spline(grid), "-", color="tab:red", lw=1.2,
+                label="what is left (smoothed)" if j == 0 else None)
 
 
 @singledispatch
@@ -136,7 +160,7 @@ def _series(m: Measurement) -> list[tuple[np.ndarray, str]]:
 
 @_series.register
 def _(m: FlowCurve) -> list[tuple[np.ndarray, str]]:
-    settings, index = np.unique(m.currents, axis=0, return_inverse=True)
+    settings, index = nominal_settings(m)
     return [(np.nonzero(index.ravel() == j)[0], ", ".join(f"{i:.2g} A" for i in s)) for j, s in enumerate(settings)]
 
 

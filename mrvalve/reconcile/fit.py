@@ -1,52 +1,85 @@
 """Reconciliation: find where the model and the measurements disagree, name the missing effect, add it.
 
 1. The baseline model (the config as given, with any `reconcile.free`
-   parameters fitted) predicts every measurement; each measurement's noise σ
-   is estimated from the data (residuals.py), and regions where the residual
-   is systematic are reported.
+   parameters fitted) predicts every measurement. Each measurement's noise
+   (σ, its lag-1 autocorrelation and what was assumed) is estimated from the
+   data alone (residuals.py), and regions where the residual is systematic
+   are reported.
 2. Every applicable effect of the library (effects.py) is added in turn and
    its parameters are fitted, jointly with those already in the model, by
-   bounded least squares on the residuals weighted by 1/σ.
+   bounded least squares on the residuals weighted by 1/σ with Huber's robust
+   loss (so outliers and heavy tails do not drive the fit). Parameters are
+   fitted on the unit box of their bounds (log for scale-like ones) with
+   absolute finite-difference steps, so a parameter that starts on a bound
+   still sees its gradient.
 3. Candidates are ranked by the Bayesian information criterion with each
-   measurement's σ profiled out, BIC = Σ n_d·ln(RSS_d/n_d) + k·ln N. The best
-   is named only when it lowers the BIC by at least `significance` (10 by
-   default: "very strong" evidence on Kass & Raftery's scale, a likelihood
-   ratio of e⁵ ≈ 150 after the penalty); candidates within 2 of it are
-   reported as indistinguishable on these data.
+   measurement's σ profiled out and its points counted at their effective
+   number n/(variance inflation of correlated noise),
+   BIC = Σ n_eff,d·ln(RSS_d/n_d) + k·ln N_eff. The best is named only when
+   it lowers the BIC by at least `significance` (10 by default: "very strong"
+   evidence on Kass & Raftery's scale) *and* matters: it moves the prediction
+   of some measurement, at some point, by at least PRACTICAL_NOISE σ and
+   PRACTICAL_SIGNAL of that signal's range. Significant but negligible
+   candidates (a sensor zero error of a fraction of σ) are reported as what
+   they are, not named. Forms of one family (effects.py) compete by the same
+   BIC, so a form's extra parameter enters only when the data pay for it;
+   candidates of other families within 2 of the best are reported as
+   indistinguishable on these data.
 4. This repeats, with the named effects kept in and refitted, for up to
-   `max_effects` effects or until no candidate is significant.
+   `max_effects` effects, until no candidate is significant, or until the
+   time budget is spent (the verdict then says it stopped).
+5. What is left is tested again (verdict.py): the outcome is "explained",
+   "partly explained" (systematic regions remain, or a measurement the named
+   effects cannot change stays off), "unexplained" (no candidate brings the
+   gap down to the noise: none is named as found) or "agrees" (the baseline
+   is within the noise).
 
 Confidence intervals (95 %) come from the Jacobian at the optimum, scaled by
-the reduced χ², in each parameter's fitting space (log for scale-like
-parameters), so they are asymmetric where the parameter is fitted in log.
+the reduced χ² and the noise's variance inflation, in each parameter's
+fitting space (log for scale-like parameters), so they are asymmetric where
+the parameter is fitted in log.
 """
 
 from __future__ import annotations
 
 import copy
 import math
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.optimize import least_squares
 
-from ..design import Design
+from ..design import Design, config_hash
 from ..errors import ConfigError, MrvalveError
 from ..evaluation.spec import eval_spec
 from ..io.config import design_from_dict
 from ..io.keypath import get_key, set_key
 from ..io.yamlsource import Section, Source
 from .effects import EFFECTS, STEPS, Parameter
+from .effects import sensor_readings as effects_sensor_readings
 from .forward import Forward
 from .measured import Measurement
-from .residuals import Gap, Region, abscissa, gap, measurement_noise, observed, systematic_regions
+from .residuals import (
+    HUBER,
+    Noise,
+    abscissa,
+    gap,
+    noise_model,
+    observed,
+    robust_residuals,
+    systematic_regions,
+)
+from .results import PRACTICAL_NOISE, PRACTICAL_SIGNAL, Candidate, DatasetFit, ModelFit, Round, Size
 
 SIGNIFICANCE = 10.0  # ΔBIC needed to name an effect
 INDISTINGUISHABLE = 2.0  # ΔBIC within which two candidates fit equally well
-AT_NOISE = 1.3  # normalised RMS below which (with no systematic region) the model is "within the noise"
 FAILED_RESIDUAL = 1e3  # whitened residual of a point the model could not predict
 CI_Z = 1.959964  # two-sided 95 %
+FD_STEP = 1e-3  # finite-difference step on the unit box of a parameter's bounds
+INSIDE = 2e-3  # how far inside its bounds (unit box) a fit starts
+MAX_FORWARD_CACHE = 256  # predictions kept per fitter, by config
 
 
 @dataclass(frozen=True)
@@ -67,19 +100,39 @@ class FreeParameter:
 
 @dataclass(frozen=True)
 class Settings:
-    """How to reconcile: free baseline parameters, ΔBIC to name an effect, candidate effect ids, most effects."""
+    """How to reconcile: free baseline parameters, ΔBIC to name an effect, candidate effect ids, most effects,
+    and a wall-time budget (s, None: none)."""
 
     free: tuple[FreeParameter, ...] = ()
     significance: float = SIGNIFICANCE
     candidates: tuple[str, ...] = tuple(EFFECTS)
     max_effects: int = 3
+    time_budget: float | None = None
+
+
+def expand_families(ids: Sequence[str]) -> tuple[str, ...]:
+    """Effect ids with every family name replaced by all of its forms (library order), duplicates dropped.
+
+    A family is named after its first form, so `shear_thinning` means the whole shear-thinning family.
+    """
+    out: list[str] = []
+    for i in ids:
+        forms = [e.id for e in EFFECTS.values() if e.family_id == i] or [i]
+        out += [f for f in forms if f not in out]
+    return tuple(out)
+
+
+def _known(ids: Sequence[str]) -> list[str]:
+    families = {e.family_id for e in EFFECTS.values()}
+    return [i for i in ids if i not in EFFECTS and i not in families]
 
 
 def reconcile_settings(design: Design, max_effects: int | None = None,
-                       candidates: Sequence[str] | None = None) -> Settings:
-    """The config's `reconcile:` section (free parameters, significance, candidate ids), validated."""
+                       candidates: Sequence[str] | None = None, time_budget: float | None = None) -> Settings:
+    """The config's `reconcile:` section (free parameters, significance, candidate ids or families, most effects,
+    time budget in s), validated; arguments given here override it."""
     sec = Section(design.raw, "", Source(design.source)).mapping("reconcile", {})
-    sec.reject_unknown(("free", "significance", "effects", "max_effects"))
+    sec.reject_unknown(("free", "significance", "effects", "max_effects", "time_budget_s"))
     free = []
     sub = sec.mapping("free", {})
     for key in sub.key_names():
@@ -96,82 +149,27 @@ def reconcile_settings(design: Design, max_effects: int | None = None,
     from_config = candidates is None and sec.has("effects")
     ids = tuple(candidates) if candidates is not None else (
         tuple(sec.child("effects").data or ()) if from_config else tuple(EFFECTS))
-    unknown = [i for i in ids if i not in EFFECTS]
+    unknown = _known(ids)
     if unknown:
-        message = f"unknown effect {', '.join(map(repr, unknown))} (known: {', '.join(EFFECTS)})"
+        families = sorted({e.family_id for e in EFFECTS.values() if e.family_id not in EFFECTS})
+        message = (f"unknown effect {', '.join(map(repr, unknown))} (known: {', '.join(EFFECTS)}; families: "
+                   f"{', '.join(families) or 'none'})")
         raise sec.error(message, "effects") if from_config else MrvalveError(message)
+    if time_budget is not None and not time_budget > 0:
+        raise MrvalveError(f"the time budget must be positive seconds (got {time_budget:g})")
     return Settings(
         free=tuple(free),
         significance=sec.number("significance", SIGNIFICANCE, positive=True),
-        candidates=ids,
+        candidates=expand_families(ids),
         max_effects=max_effects if max_effects is not None else sec.integer("max_effects", 3, positive=True),
+        time_budget=time_budget if time_budget is not None else sec.number("time_budget_s", None, positive=True),
     )
 
 
 # -- results ------------------------------------------------------------------------------
 @dataclass(frozen=True)
-class DatasetFit:
-    """One measurement under one model."""
-
-    label: str
-    kind: str
-    prediction: np.ndarray  # SI, at the measured points
-    gap: Gap
-    regions: tuple[Region, ...]
-
-
-@dataclass(frozen=True)
-class ModelFit:
-    """A model (the baseline plus `effects`) fitted to all measurements."""
-
-    effects: tuple[str, ...]
-    values: dict[str, float]  # "<effect>.<parameter>" or the free key path → value (config units)
-    intervals: dict[str, tuple[float, float]]  # same keys → 95 % confidence interval
-    raw: dict  # the config of this model
-    datasets: tuple[DatasetFit, ...]
-    bic: float
-    parameters: int
-
-    @property
-    def gap(self) -> float:
-        """RMS of the noise-normalised residuals over all points (≈ 1 at the noise level)."""
-        n = sum(d.gap.n for d in self.datasets)
-        return math.sqrt(sum(d.gap.n * d.gap.normalised**2 for d in self.datasets) / n)
-
-    @property
-    def regions(self) -> tuple[Region, ...]:
-        """The systematic regions of every measurement."""
-        return tuple(r for d in self.datasets for r in d.regions)
-
-    @property
-    def at_noise(self) -> bool:
-        """Whether the model is within the noise: gap ≤ AT_NOISE σ and no systematic region."""
-        return self.gap <= AT_NOISE and not self.regions
-
-
-@dataclass(frozen=True)
-class Candidate:
-    """One effect tried on top of the current model."""
-
-    id: str
-    fit: ModelFit | None
-    delta_bic: float  # BIC(current) − BIC(with it); > 0 is better
-    note: str = ""  # why it was skipped
-
-
-@dataclass(frozen=True)
-class Round:
-    """One round of trying every remaining effect, and the one named (if any)."""
-
-    before: ModelFit
-    candidates: tuple[Candidate, ...]  # best first
-    chosen: str | None
-    alternatives: tuple[str, ...]  # within INDISTINGUISHABLE of the chosen one
-
-
-@dataclass(frozen=True)
 class Reconciliation:
-    """The whole run: data, noise σ, baseline, rounds, the final model and the verdict."""
+    """The whole run: data, noise, baseline, rounds, the final model, the outcome and the verdict."""
 
     valve: str
     measurements: tuple[Measurement, ...]
@@ -182,6 +180,15 @@ class Reconciliation:
     final: ModelFit
     verdict: str
     skipped: dict[str, str] = field(default_factory=dict)  # effect id → why it does not apply
+    outcome: str = ""  # "agrees", "explained", "partly explained" or "unexplained"
+    notes: tuple[str, ...] = ()  # what the named effects leave unexplained, and why
+    noise_models: tuple[Noise, ...] = ()  # per measurement: σ, ρ and what was assumed
+    stopped: str = ""  # why the search stopped early ("" when it ran to the end)
+    seconds: float = math.nan  # wall time of the search
+
+    def named_families(self) -> tuple[str, ...]:
+        """The families of the named effects, in the order named."""
+        return tuple(EFFECTS[e].family_id for e in self.final.effects)
 
 
 # -- the workflow ------------------------------------------------------------------------------
@@ -191,35 +198,74 @@ Progress = Callable[[str], None]
 def reconcile(design: Design, measurements: Sequence[Measurement], settings: Settings | None = None,
               cache_dir=None, progress: Progress | None = None) -> Reconciliation:
     """Run the whole reconciliation of `design` against `measurements` (see the module text)."""
+    from .verdict import judge
+
+    started = time.monotonic()
     settings = reconcile_settings(design) if settings is None else settings
+    say = progress or (lambda text: None)
     forward = Forward(design, measurements, cache_dir)
     fitter = _Fitter(forward, design, settings.free)
+    say("fitting the baseline")
     baseline = fitter.fit(())
     skipped = _skipped(design, measurements, settings)
     rounds: list[Round] = []
-    current = baseline
+    current, stopped = baseline, ""
     while len(current.effects) < settings.max_effects:
-        candidates = []
-        for effect_id in settings.candidates:
-            if effect_id in current.effects or effect_id in skipped:
-                continue
-            if progress:
-                progress(effect_id)
-            candidates.append(_try(fitter, current, effect_id))
-        candidates.sort(key=lambda c: -c.delta_bic)
-        best = candidates[0] if candidates else None
-        chosen = best.id if best is not None and best.delta_bic >= settings.significance else None
-        if chosen is not None and current.values:  # screened with the earlier parameters held: now refit all
-            best = _polished(fitter, current, best)
-            candidates[0] = best
-        alternatives = tuple(c.id for c in candidates[1:] if chosen and c.delta_bic >= best.delta_bic
-                             - INDISTINGUISHABLE)
-        rounds.append(Round(current, tuple(candidates), chosen, alternatives))
-        if chosen is None:
+        named = {EFFECTS[e].family_id for e in current.effects}
+        pool = [e for e in settings.candidates if e not in skipped and EFFECTS[e].family_id not in named]
+        if not pool:
             break
-        current = best.fit
-    return Reconciliation(design.name, tuple(measurements), fitter.noise, settings, baseline, tuple(rounds),
-                          current, _verdict(baseline, current, rounds), skipped)
+        candidates = []
+        for i, effect_id in enumerate(pool, start=1):
+            if _over(settings, started):
+                stopped = (f"stopped at the time budget of {settings.time_budget:g} s in round {len(rounds) + 1}, "
+                           f"after {i - 1} of {len(pool)} candidates")
+                break
+            say(f"round {len(rounds) + 1}: fitting {effect_id} ({i}/{len(pool)})")
+            candidates.append(_try(fitter, current, effect_id))
+        rounds.append(_round(fitter, current, candidates, settings.significance))
+        chosen = rounds[-1].chosen
+        if chosen is None or stopped:
+            if chosen is not None:
+                current = next(c.fit for c in rounds[-1].candidates if c.id == chosen)
+            break
+        current = next(c.fit for c in rounds[-1].candidates if c.id == chosen)
+    say("testing what is left")
+    outcome, verdict, notes, final = judge(baseline, current, rounds, forward.measurements, stopped)
+    return Reconciliation(design.name, tuple(measurements), tuple(n.sigma for n in fitter.noise), settings,
+                          baseline, tuple(rounds), final, verdict, skipped, outcome, notes, fitter.noise, stopped,
+                          time.monotonic() - started)
+
+
+def _over(settings: Settings, started: float) -> bool:
+    return settings.time_budget is not None and time.monotonic() - started > settings.time_budget
+
+
+def _round(fitter: _Fitter, current: ModelFit, candidates: list[Candidate], significance: float) -> Round:
+    """Rank `candidates`, name the best one that is both significant and practically large (refitted with every
+    parameter), and record its forms, indistinguishable other families and negligible ones."""
+    candidates = sorted(candidates, key=lambda c: -c.delta_bic)
+    eligible = [c for c in candidates if c.delta_bic >= significance and c.size is not None and c.size.practical]
+    chosen_ids = {c.id for c in eligible}
+    negligible = tuple(c.id for c in candidates if c.delta_bic >= significance and c.id not in chosen_ids
+                       and c.fit is not None)
+    if not eligible:
+        return Round(current, tuple(candidates), None, (), negligible)
+    best = eligible[0]
+    if current.values:  # screened with the earlier parameters held: now refit all
+        polished = _polished(fitter, current, best)
+        candidates = [polished if c.id == best.id else c for c in candidates]
+        best = polished
+    forms = tuple((c.id, c.delta_bic) for c in candidates if c.family == best.family)
+    alternatives = tuple(c.id for c in eligible[1:] if c.family != best.family
+                         and c.delta_bic >= best.delta_bic - INDISTINGUISHABLE)
+    alternatives = tuple(dict.fromkeys(EFFECTS[a].family_id if _forms(a) > 1 else a for a in alternatives))
+    return Round(current, tuple(candidates), best.id, alternatives, negligible, forms if len(forms) > 1 else ())
+
+
+def _forms(effect_id: str) -> int:
+    family = EFFECTS[effect_id].family_id
+    return sum(e.family_id == family for e in EFFECTS.values())
 
 
 def _skipped(design: Design, measurements: Sequence[Measurement], settings: Settings) -> dict[str, str]:
@@ -242,7 +288,7 @@ def _try(fitter: _Fitter, current: ModelFit, effect_id: str) -> Candidate:
     except MrvalveError as exc:
         return Candidate(effect_id, None, -math.inf, f"could not be fitted: {exc}")
     fit = replace(fit, intervals={**fit.intervals, **current.intervals})  # held: as fitted before
-    return Candidate(effect_id, fit, current.bic - fit.bic)
+    return Candidate(effect_id, fit, current.bic - fit.bic, size=fitter.size(current, fit))
 
 
 def _polished(fitter: _Fitter, current: ModelFit, screened: Candidate) -> Candidate:
@@ -251,38 +297,25 @@ def _polished(fitter: _Fitter, current: ModelFit, screened: Candidate) -> Candid
         fit = fitter.fit(screened.fit.effects, screened.fit.values)
     except MrvalveError:
         return screened
-    return screened if fit.bic > screened.fit.bic else Candidate(screened.id, fit, current.bic - fit.bic)
-
-
-def _verdict(baseline: ModelFit, final: ModelFit, rounds: list[Round]) -> str:
-    if not final.effects:
-        if baseline.at_noise:
-            return f"the model agrees with the data within the noise (gap {baseline.gap:.2f} σ): no effect is missing"
-        return (f"no effect in the library explains the gap significantly (gap {baseline.gap:.2f} σ, "
-                f"{len(baseline.regions)} systematic regions)")
-    named = []
-    for r in rounds:
-        if r.chosen:
-            alt = f" (indistinguishable here from {', '.join(r.alternatives)})" if r.alternatives else ""
-            named.append(f"{r.chosen}{alt}")
-    text = f"missing: {', '.join(named)}; the gap shrank from {baseline.gap:.2f} σ to {final.gap:.2f} σ"
-    if final.regions:
-        text += f"; {len(final.regions)} systematic regions remain"
-    return text
+    if fit.bic > screened.fit.bic:
+        return screened
+    return Candidate(screened.id, fit, current.bic - fit.bic, size=fitter.size(current, fit))
 
 
 # -- fitting -------------------------------------------------------------------------------------
 class _Fitter:
-    """Fits a model (a tuple of effect ids) to the measurements; caches the baseline predictions."""
+    """Fits a model (a tuple of effect ids) to the measurements; caches predictions by config."""
 
     def __init__(self, forward: Forward, design: Design, free: tuple[FreeParameter, ...]):
         self.forward = forward
         self.design = design
         self.free = free
         self.data = [observed(m) for m in forward.measurements]
-        self.noise = tuple(measurement_noise(m) for m in forward.measurements)
+        self.noise = tuple(noise_model(m) for m in forward.measurements)
+        self.sigma = [n.sigma for n in self.noise]
         self.order = [np.argsort(abscissa(m), kind="stable") for m in forward.measurements]
-        self._fixed: dict[int, np.ndarray] | None = None
+        self.signal = [float(np.ptp(y)) or float(np.max(np.abs(y))) or 1.0 for y in self.data]
+        self._cache: dict[tuple, dict[int, np.ndarray]] = {}
 
     def parameters(self, effects: tuple[str, ...]) -> list[tuple[str, Parameter]]:
         out = [(f.key, f.parameter(self.design.raw)) for f in self.free]
@@ -296,22 +329,30 @@ class _Fitter:
             raw = set_key(raw, f.key, values[f.key])
         for effect_id in effects:
             e = EFFECTS[effect_id]
-            raw = e.configured(raw, {p.name: values[f"{effect_id}.{p.name}"] for p in e.parameters}, self.design)
+            raw = e.configured(raw, _own(e, effect_id, values), self.design)
         raw.pop("reconcile", None)
         return raw
 
     def touched(self, effects: tuple[str, ...]) -> list[int]:
-        if self.free:
-            return list(range(len(self.data)))
-        kinds = set().union(*(EFFECTS[e].touches for e in effects)) if effects else set()
+        if self.free or not effects:
+            return list(range(len(self.data))) if self.free else []
+        kinds = set().union(*(EFFECTS[e].touches for e in effects))
         return [k for k, m in enumerate(self.forward.measurements) if m.kind in kinds]
 
-    def fixed(self) -> dict[int, np.ndarray]:
-        """Predictions of the unmodified config, for measurements a model's effects do not touch (which
-        happens only without free parameters: those touch every measurement)."""
-        if self._fixed is None:
-            self._fixed = self.forward.predict(self.configured((), {}))
-        return self._fixed
+    def predict(self, effects: tuple[str, ...], values: dict[str, float],
+                which: Sequence[int]) -> dict[int, np.ndarray]:
+        """Model values (SI) of the measurements `which`: the forward model of the configured effects, then the
+        sensor-side effects on the readings they touch."""
+        raw = self.configured(effects, values)
+        return sensor_readings(effects, values, self.forward.measurements, self._forward(raw, tuple(which)))
+
+    def _forward(self, raw: dict, which: tuple[int, ...]) -> dict[int, np.ndarray]:
+        key = (config_hash(raw), which)
+        if key not in self._cache:
+            if len(self._cache) >= MAX_FORWARD_CACHE:
+                self._cache.clear()
+            self._cache[key] = self.forward.predict(raw, which)
+        return self._cache[key]
 
     def fit(self, effects: tuple[str, ...], start: dict[str, float] | None = None,
             held: frozenset[str] = frozenset()) -> ModelFit:
@@ -321,43 +362,51 @@ class _Fitter:
         params = [(name, p) for name, p in every if name not in held]
         touched = self.touched(effects)
         held_values = {name: start[name] for name in held if name in start}
-        x0 = np.array([p.to_fit(start.get(name, p.initial)) for name, p in params])
+        box = _Box(params)
+        u0 = box.unit([start.get(name, p.initial) for name, p in params])
         if params:
-            x, jac, cost = self._least_squares(effects, params, touched, x0, held_values)
+            u, jac, cost = self._least_squares(effects, params, touched, u0, held_values, box)
         else:
-            x, jac, cost = x0, np.zeros((0, 0)), math.nan
-        values = {**held_values, **{name: p.from_fit(u) for (name, p), u in zip(params, x, strict=True)}}
+            u, jac, cost = u0, np.zeros((0, 0)), math.nan
+        values = {**held_values, **box.values(u)}
         values = {name: values[name] for name, _ in every}
-        raw = self.configured(effects, values)
-        predictions = dict(self.fixed()) if len(touched) < len(self.data) else {}
+        everything = list(range(len(self.data)))
+        predictions = dict(self.predict((), {}, everything)) if len(touched) < len(self.data) else {}
         if touched:
-            predictions.update(self.forward.predict(raw, touched))
-        intervals = _intervals(params, x, jac, cost, touched, self.data)
+            predictions.update(self.predict(effects, values, touched))
+        intervals = self._intervals(params, box, u, jac, cost, touched)
         intervals = {name: intervals.get(name, (values[name], values[name])) for name, _ in every}
-        return self._model(effects, values, intervals, raw, predictions)
+        return self._model(effects, values, intervals, self.configured(effects, values), predictions)
 
-    def _least_squares(self, effects, params, touched, x0, held_values):
-        lower = np.array([p.fit_bounds[0] for _, p in params])
-        upper = np.array([p.fit_bounds[1] for _, p in params])
-        sizes = [len(self.data[k]) for k in touched]
+    def _whitened(self, effects, box, touched, held_values) -> Callable[[np.ndarray], np.ndarray]:
+        sizes = sum(len(self.data[k]) for k in touched)
 
-        def whitened(x: np.ndarray) -> np.ndarray:
-            values = {**held_values, **{name: p.from_fit(u) for (name, p), u in zip(params, x, strict=True)}}
+        def whitened(u: np.ndarray) -> np.ndarray:
+            values = {**held_values, **box.values(u)}
             try:
-                pred = self.forward.predict(self.configured(effects, values), touched)
+                pred = self.predict(effects, values, touched)
             except MrvalveError:
-                return np.full(sum(sizes), FAILED_RESIDUAL)
-            return np.concatenate([(pred[k] - self.data[k]) / self.noise[k] for k in touched])
+                return np.full(sizes, FAILED_RESIDUAL)
+            return np.concatenate([(pred[k] - self.data[k]) / self.sigma[k] for k in touched])
 
-        best = None
+        return whitened
+
+    def _least_squares(self, effects, params, touched, u0, held_values, box):
+        whitened = _Memo(self._whitened(effects, box, touched, held_values))
         expensive = self._expensive(effects, touched)
-        starts = _starts(x0, lower, upper, expensive=expensive)
-        if len(x0) == 1:  # a coarse scan first: one-parameter effects are often far from their initial guess
-            grid = starts + [np.array([u]) for u in np.linspace(lower[0], upper[0], 4 if expensive else 7)]
-            starts = [min(grid, key=lambda x: float(np.sum(whitened(x) ** 2)))]  # ties keep the given start
+
+        def cost(u: np.ndarray) -> float:
+            return float(np.sum(robust_residuals(whitened(u)) ** 2))
+
+        starts = _starts(u0, expensive)
+        if len(u0) == 1:  # a coarse scan first: one-parameter effects are often far from their initial guess
+            grid = starts + [np.array([u]) for u in np.linspace(INSIDE, 1.0 - INSIDE, 4 if expensive else 7)]
+            starts = [min(grid, key=cost)]  # ties keep the given start
+        best = None
         for start in starts:
-            res = least_squares(whitened, start, bounds=(lower, upper), x_scale="jac", diff_step=1e-4,
-                                max_nfev=(12 if expensive else 30) * len(x0), xtol=1e-6, ftol=1e-8)
+            res = least_squares(whitened, start, jac=whitened.jacobian, bounds=(0.0, 1.0), x_scale="jac",
+                                loss="huber", f_scale=HUBER, max_nfev=(12 if expensive else 30) * len(u0),
+                                xtol=1e-6, ftol=1e-8)
             if best is None or res.cost < best.cost:
                 best = res
         return best.x, best.jac, float(best.cost)
@@ -368,45 +417,117 @@ class _Fitter:
         transient = "eddy_currents" in effects or self.forward.base.raw.get("response", {}).get("model") == "transient"
         return bool(kinds & STEPS) and transient or any(EFFECTS[e].magnetic for e in effects)
 
+    def _intervals(self, params, box, u, jac, cost, touched) -> dict[str, tuple[float, float]]:
+        """95 % intervals from the Jacobian of the whitened residuals, scaled by the reduced χ² and the noise's
+        variance inflation."""
+        if not params:
+            return {}
+        n = sum(len(self.data[k]) for k in touched)
+        inflation = sum(len(self.data[k]) * self.noise[k].inflation for k in touched) / max(n, 1)
+        scale = 2.0 * cost / max(n - len(params), 1) * inflation
+        cov = np.linalg.pinv(jac.T @ jac) * scale
+        out = {}
+        for j, (name, _) in enumerate(params):
+            sd = math.sqrt(max(cov[j, j], 0.0))
+            out[name] = (box.value(j, max(u[j] - CI_Z * sd, 0.0)), box.value(j, min(u[j] + CI_Z * sd, 1.0)))
+        return out
+
+    def size(self, current: ModelFit, fit: ModelFit) -> Size:
+        """How far `fit` moves the predictions from `current` (see `Size`)."""
+        best = (0.0, 0.0, "")
+        practical = False
+        for k, (a, b) in enumerate(zip(current.datasets, fit.datasets, strict=True)):
+            change = float(np.max(np.abs(b.prediction - a.prediction)))
+            sigmas, signal = change / self.sigma[k], change / self.signal[k]
+            practical |= sigmas >= PRACTICAL_NOISE and signal >= PRACTICAL_SIGNAL
+            if sigmas > best[0]:
+                best = (sigmas, signal, a.label)
+        return Size(*best, practical)
+
     def _model(self, effects, values, intervals, raw, predictions) -> ModelFit:
-        names = self.design.geometry.coils
-        coil_names = tuple(c.name for c in names)
+        coil_names = tuple(c.name for c in self.design.geometry.coils)
         datasets = []
-        n_total, bic = 0, 0.0
+        n_eff, bic = 0.0, 0.0
         for k, m in enumerate(self.forward.measurements):
             pred = predictions[k]
             residual = pred - self.data[k]
+            noise = self.noise[k]
             n = len(residual)
-            rss = max(float(np.sum(residual**2)), (1e-12 * self.noise[k]) ** 2 * n)
-            bic += n * math.log(rss / n)
-            n_total += n
-            regions = tuple(systematic_regions(m, pred, self.noise[k], coil_names))
-            datasets.append(DatasetFit(m.label, m.kind, pred, gap(residual, self.noise[k], self.order[k]), regions))
+            pseudo = robust_residuals(residual / noise.sigma) * noise.sigma
+            rss = max(float(np.sum(pseudo**2)), (1e-12 * noise.sigma) ** 2 * n)
+            bic += n / noise.inflation * math.log(rss / n)
+            n_eff += n / noise.inflation
+            regions = tuple(systematic_regions(m, pred, noise, coil_names))
+            datasets.append(DatasetFit(m.label, m.kind, pred, gap(residual, noise, self.order[k]), regions))
         k_params = len(values)
-        return ModelFit(effects, values, intervals, raw, tuple(datasets), bic + k_params * math.log(n_total),
+        return ModelFit(effects, values, intervals, raw, tuple(datasets), bic + k_params * math.log(n_eff),
                         k_params)
 
 
-def _starts(x0: np.ndarray, lower: np.ndarray, upper: np.ndarray, expensive: bool) -> list[np.ndarray]:
-    """Starting points: the given one and, for cheap models, two more inside the bounds."""
-    x0 = np.clip(x0, lower, upper)
+def sensor_readings(effects: Sequence[str], values: dict[str, float], measurements: Sequence[Measurement],
+                    predictions: dict[int, np.ndarray]) -> dict[int, np.ndarray]:
+    """`predictions` (SI, by measurement index) as the rig's sensors read them, for a model of `effects` at
+    `values` ("<effect>.<parameter>" → value): see `effects.sensor_readings`."""
+    return effects_sensor_readings({e: _own(EFFECTS[e], e, values) for e in effects}, measurements, predictions)
+
+
+def _own(effect, effect_id: str, values: dict[str, float]) -> dict[str, float]:
+    return {p.name: values[f"{effect_id}.{p.name}"] for p in effect.parameters}
+
+
+class _Box:
+    """Fitted parameters on the unit box of their fitting-space bounds (log for scale-like ones)."""
+
+    def __init__(self, params: list[tuple[str, Parameter]]):
+        self.params = params
+        self.lo = np.array([p.fit_bounds[0] for _, p in params])
+        self.span = np.array([p.fit_bounds[1] - p.fit_bounds[0] for _, p in params])
+
+    def unit(self, values: Sequence[float]) -> np.ndarray:
+        """Config-unit values → unit box, clipped to it."""
+        u = [(p.to_fit(v) - lo) / s for (_, p), v, lo, s in zip(self.params, values, self.lo, self.span, strict=True)]
+        return np.clip(np.array(u, dtype=float), 0.0, 1.0)
+
+    def value(self, j: int, u: float) -> float:
+        """The config-unit value of parameter `j` at unit-box coordinate `u`."""
+        return self.params[j][1].from_fit(float(self.lo[j] + u * self.span[j]))
+
+    def values(self, u: np.ndarray) -> dict[str, float]:
+        """name → config-unit value at the unit-box point `u`."""
+        return {name: self.value(j, x) for j, ((name, _), x) in enumerate(zip(self.params, u, strict=True))}
+
+
+class _Memo:
+    """A residual function that remembers its last value, with a forward-difference Jacobian of absolute steps
+    (FD_STEP on the unit box, taken inwards at the upper bound) so that a bound is no obstacle."""
+
+    def __init__(self, fun: Callable[[np.ndarray], np.ndarray]):
+        self.fun = fun
+        self._last: tuple[bytes, np.ndarray] | None = None
+
+    def __call__(self, u: np.ndarray) -> np.ndarray:
+        key = np.asarray(u, dtype=float).tobytes()
+        if self._last is None or self._last[0] != key:
+            self._last = (key, self.fun(np.asarray(u, dtype=float)))
+        return self._last[1]
+
+    def jacobian(self, u: np.ndarray) -> np.ndarray:
+        f0 = self(u)
+        columns = []
+        for j in range(len(u)):
+            h = FD_STEP if u[j] + FD_STEP <= 1.0 else -FD_STEP
+            shifted = np.array(u, dtype=float)
+            shifted[j] += h
+            columns.append((self.fun(shifted) - f0) / h)
+        return np.column_stack(columns)
+
+
+def _starts(u0: np.ndarray, expensive: bool) -> list[np.ndarray]:
+    """Starting points on the unit box: the given one and, for cheap models, two more inside.
+
+    None lies on a bound (the trust-region solver hardly leaves a bound it starts on), but within INSIDE of it.
+    """
+    u0 = np.clip(u0, INSIDE, 1.0 - INSIDE)
     if expensive:
-        return [x0]
-    return [x0, lower + 0.2 * (upper - lower), lower + 0.8 * (upper - lower)]
-
-
-def _intervals(params, x, jac, cost, touched, data) -> dict[str, tuple[float, float]]:
-    """95 % intervals from the Jacobian of the whitened residuals, scaled by the reduced χ²."""
-    out: dict[str, tuple[float, float]] = {}
-    if not params:
-        return out
-    n = sum(len(data[k]) for k in touched)
-    dof = max(n - len(params), 1)
-    scale = 2.0 * cost / dof
-    cov = np.linalg.pinv(jac.T @ jac) * scale
-    for j, (name, p) in enumerate(params):
-        sd = math.sqrt(max(cov[j, j], 0.0))
-        lo, hi = p.fit_bounds
-        a, b = max(x[j] - CI_Z * sd, lo), min(x[j] + CI_Z * sd, hi)
-        out[name] = (p.from_fit(a), p.from_fit(b))
-    return out
+        return [u0]
+    return [u0, np.full_like(u0, 0.2), np.full_like(u0, 0.8)]

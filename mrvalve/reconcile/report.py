@@ -11,7 +11,7 @@ import yaml
 
 from ..io.files import atomic_write_text
 from .effects import EFFECTS
-from .fit import ModelFit, Reconciliation
+from .fit import PRACTICAL_NOISE, PRACTICAL_SIGNAL, ModelFit, Reconciliation
 from .measured import Measurement, describe
 from .residuals import Gap, observed
 
@@ -52,21 +52,30 @@ def summary(rec: Reconciliation) -> dict:
             "gap_before": _num(r.before.gap),
             "gap_after": _num(chosen.fit.gap),
             "indistinguishable_from": list(r.alternatives),
+            "family": EFFECTS[r.chosen].family_id,
+            "form": EFFECTS[r.chosen].form or None,
+            "forms": [{"id": i, "delta_bic": _num(d)} for i, d in r.forms],
         })
     free = {f.key: {"value": _num(rec.final.values[f.key]),
                     "ci95": [_num(v) for v in rec.final.intervals[f.key]]} for f in rec.settings.free}
     return {
         "valve": rec.valve,
+        "outcome": rec.outcome,
         "verdict": rec.verdict,
+        "notes": list(rec.notes),
+        "stopped": rec.stopped or None,
+        "seconds": _num(rec.seconds),
         "effects": effects,
+        "negligible": _negligible(rec),
         "free_parameters": free,
         "gap_before": _num(rec.baseline.gap),
         "gap_after": _num(rec.final.gap),
         "measurements": [
             {"file": m.label, "kind": m.kind, "what": describe(m), "noise": _num(s * m.scale),
-             "unit": m.unit, "before": _gap(b.gap, m), "after": _gap(a.gap, m)}
-            for m, s, b, a in zip(rec.measurements, rec.noise, rec.baseline.datasets, rec.final.datasets,
-                                  strict=True)
+             "unit": m.unit, "noise_assumed": n.assumed if n is not None else None, "noise_rho": _num(n.rho)
+             if n is not None else None, "before": _gap(b.gap, m), "after": _gap(a.gap, m)}
+            for m, s, n, b, a in zip(rec.measurements, rec.noise, rec.noise_models or [None] * len(rec.noise),
+                                     rec.baseline.datasets, rec.final.datasets, strict=True)
         ],
         "regions_before": [r.describe() for r in rec.baseline.regions],
         "region_gaps": _region_gaps(rec),
@@ -76,13 +85,29 @@ def summary(rec: Reconciliation) -> dict:
                              "gap": _num(c.fit.gap) if c.fit else None,
                              "parameters": {k.split(".", 1)[1]: _num(v) for k, v in c.fit.values.items()
                                             if k.startswith(c.id + ".")} if c.fit else {},
-                             "note": c.note} for c in r.candidates],
-             "chosen": r.chosen}
+                             "note": c.note,
+                             "change_sigma": _num(c.size.sigmas) if c.size else None,
+                             "change_of_signal": _num(c.size.signal) if c.size else None} for c in r.candidates],
+             "chosen": r.chosen, "negligible": list(r.negligible)}
             for r in rec.rounds
         ],
         "not_applicable": dict(rec.skipped),
         "significance_delta_bic": rec.settings.significance,
     }
+
+
+def _negligible(rec: Reconciliation) -> list[dict]:
+    """Candidates significant by ΔBIC but too small to matter (PRACTICAL_NOISE σ and PRACTICAL_SIGNAL of the
+    signal), with their size and fitted values: a sensor zero error reads as what it is."""
+    out = []
+    for r in rec.rounds:
+        for c in r.candidates:
+            if c.id in r.negligible and c.fit is not None and c.size is not None:
+                values = {k.split(".", 1)[1]: _num(v) for k, v in c.fit.values.items() if k.startswith(c.id + ".")}
+                out.append({"id": c.id, "delta_bic": _num(c.delta_bic), "parameters": values,
+                            "change_sigma": _num(c.size.sigmas), "change_of_signal": _num(c.size.signal),
+                            "where": c.size.where})
+    return out
 
 
 def _region_gaps(rec: Reconciliation) -> list[dict]:
@@ -139,8 +164,14 @@ def _plain(x):
 
 def report_text(info: dict) -> str:
     """The summary as Markdown: verdict, data, disagreements, candidates, named effects, before/after table."""
-    lines = [f"# Reconciliation of {info['valve']}", "", f"**Verdict:** {info['verdict']}", "", "## Data", ""]
-    lines += [f"- `{m['file']}`: {m['what']}; noise σ ≈ {m['noise']:.3g} {m['unit']}" for m in info["measurements"]]
+    lines = [f"# Reconciliation of {info['valve']}", "", f"**Outcome:** {info['outcome']}", "",
+             f"**Verdict:** {info['verdict']}", ""]
+    lines += [f"- {n}" for n in info["notes"]] + ([""] if info["notes"] else [])
+    if info["stopped"]:
+        lines += [f"**Stopped early:** {info['stopped']}; the verdict is the best so far.", ""]
+    lines += ["## Data", ""]
+    lines += [f"- `{m['file']}`: {m['what']}; noise σ ≈ {m['noise']:.3g} {m['unit']}"
+              + (f" ({m['noise_assumed']})" if m.get("noise_assumed") else "") for m in info["measurements"]]
     lines += ["", "## Where the baseline model disagrees", ""]
     lines += [f"- {r}" for r in info["regions_before"]] or ["- nowhere beyond the noise"]
     if info["region_gaps"]:
@@ -164,8 +195,20 @@ def report_text(info: dict) -> str:
                                for n, p in e["parameters"].items())
             alt = f" Indistinguishable on these data from: {', '.join(e['indistinguishable_from'])}." \
                 if e["indistinguishable_from"] else ""
+            forms = ""
+            if e["forms"]:
+                others = ", ".join(f"{f['id']} {f['delta_bic']:.1f}" for f in e["forms"] if f["id"] != e["id"])
+                forms = f" Form: {e['form'] or e['id']} (ΔBIC of the family's other forms: {others})."
             lines.append(f"- **{e['id']}** — {e['meaning']}: {params}. ΔBIC {e['delta_bic']:.1f}; gap "
-                         f"{e['gap_before']:.2f} σ → {e['gap_after']:.2f} σ.{alt}")
+                         f"{e['gap_before']:.2f} σ → {e['gap_after']:.2f} σ.{forms}{alt}")
+    if info["negligible"]:
+        lines += ["", f"## Significant but negligible (moves no prediction by {PRACTICAL_NOISE:g} σ and "
+                      f"{PRACTICAL_SIGNAL:.0%} of the signal)", ""]
+        for g in info["negligible"]:
+            values = ", ".join(f"{k} = {v:.3g}" for k, v in g["parameters"].items())
+            lines.append(f"- {g['id']} ({values}): ΔBIC {g['delta_bic']:.1f}, but it changes the prediction by at "
+                         f"most {g['change_sigma']:.2g} σ ({g['change_of_signal']:.2%} of the signal, in "
+                         f"`{g['where']}`): not named")
     if info["free_parameters"]:
         lines += ["", "## Free baseline parameters (reconcile.free)", ""]
         lines += [f"- `{key}` = {p['value']:.4g} (95 % CI {p['ci95'][0]:.4g}…{p['ci95'][1]:.4g})"

@@ -58,10 +58,15 @@ def named(rec) -> set[str]:
     return set(rec.final.effects)
 
 
+def family(effect_id: str) -> str:
+    return EFFECTS[effect_id].family_id if effect_id in EFFECTS else effect_id
+
+
 def assert_found(hidden, rec):
+    """The hidden effects' families are named (or reported indistinguishable from the named ones)."""
     found = named(rec)
-    equivalent = {a for r in rec.rounds for a in r.alternatives}
-    assert set(hidden) <= found | equivalent, (hidden, rec.verdict)
+    equivalent = {family(a) for r in rec.rounds for a in r.alternatives}
+    assert {family(h) for h in hidden} <= {family(f) for f in found} | equivalent, (hidden, rec.verdict)
     assert len(found) == len(hidden), rec.verdict
     assert rec.final.gap <= AT_NOISE, rec.verdict
     assert rec.final.gap < rec.baseline.gap
