@@ -1,6 +1,9 @@
-"""Identification and false-alarm rates of `mrvalve reconcile` over a seeded batch of hidden-effect cases.
+"""Identification and false-alarm rates of `mrvalve reconcile` over seeded batches of hidden-effect cases.
 
-For each noise level (σ as a fraction of each signal's range) every effect of
+Two batches:
+
+- `synthetic` (default): the library's own effect code hides each effect
+  (mrvalve/reconcile/synthetic.py). For each noise level (σ as a fraction of each signal's range) every effect of
 the library is hidden once per seed at a random plausible strength
 (synthetic.PLAUSIBLE) in its campaign (synthetic.HIDDEN_EFFECT_CASES), and
 every null campaign (synthetic.NULL_CASES) is run with nothing hidden.
@@ -8,16 +11,39 @@ every null campaign (synthetic.NULL_CASES) is run with nothing hidden.
     python benchmarks/bench_reconcile.py [--seeds 1] [--noise 0.005 0.02 0.05] [--jobs 2] [--out FILE]
     python benchmarks/bench_reconcile.py --tables FILE [FILE ...]     # the tables of stored runs, combined
 
-Identified: the named effects are the hidden ones (or an alternative the
-report calls indistinguishable on those data). False alarm: a null case names
-any effect. Writes benchmarks/results/reconcile_rates.json and prints the
-README tables.
+  Identified: the named effects are the hidden ones (or an alternative the
+  report calls indistinguishable on those data). False alarm: a null case
+  names any effect. Writes benchmarks/results/reconcile_rates.json.
+
+- `--forms`: the independent batch of benchmarks/hidden_forms.py: the
+  baseline curves with each effect applied in another functional form or by
+  other physics than the library's, out-of-library effects and noise-only
+  controls with white, AR(1), Student-t, hum + drift, zero-error and outlier
+  noise, on the campaigns real rigs give (12-point sweeps, scope-sampled
+  steps, 30 s steps, a ΔP–flow file logging the measured current with ripple).
+
+    python benchmarks/bench_reconcile.py --forms [GROUP ...] [--cases TEXT ...] [--seeds 1] [--noise 0.005]
+                                         [--jobs 2] [--out FILE]
+    python benchmarks/bench_reconcile.py --tables benchmarks/results/reconcile_forms*.json
+
+  GROUP: hydraulic, steps, circuit, outside, controls (default all);
+  --cases keeps the cases whose name contains any TEXT. Each case is
+  classified (`classify`): identified (the named families are the hidden
+  ones), partly explained, unexplained, misnamed (a confident wrong name),
+  missed (nothing named: "agrees within the noise"); out-of-library cases
+  are honest (unexplained or partly explained, or named only as a fair
+  equivalent) or overclaimed; a control that names anything is a false alarm
+  (quiet: "agrees"; noise misread: nothing named but no agreement either).
+  Writes benchmarks/results/reconcile_forms.json.
+
+Both print the README tables.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -35,8 +61,12 @@ from mrvalve.reconcile.synthetic import (
     synthesise,
 )
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import hidden_forms as hf  # noqa: E402  (a benchmark module, not part of the package)
+
 CACHE = Path("results/reconcile/bench_tables")
 OUT = Path("benchmarks/results/reconcile_rates.json")
+FORMS_OUT = Path("benchmarks/results/reconcile_forms.json")
 
 
 def run(which: str, kinds: tuple[str, ...], hidden_ids: tuple[str, ...], noise: float, seed: int) -> dict:
@@ -57,16 +87,30 @@ def run(which: str, kinds: tuple[str, ...], hidden_ids: tuple[str, ...], noise: 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=1)
-    parser.add_argument("--noise", type=float, nargs="+", default=[0.005, 0.02, 0.05])
+    parser.add_argument("--noise", type=float, nargs="+", help="σ as fractions of each signal's range "
+                        "(default 0.005 0.02 0.05; --forms: 0.005)")
     parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--out", type=Path, default=OUT)
+    parser.add_argument("--out", type=Path, help=f"JSON results (default {OUT}; --forms: {FORMS_OUT})")
     parser.add_argument("--tables", type=Path, nargs="+", help="print the tables of stored runs and stop")
+    parser.add_argument("--forms", nargs="*", choices=list(hf.GROUPS), metavar="GROUP",
+                        help=f"run the independent-form batch (groups: {', '.join(hf.GROUPS)}; default all)")
+    parser.add_argument("--cases", nargs="+", metavar="TEXT", help="--forms: only cases whose name contains a TEXT")
     args = parser.parse_args()
     if args.tables:
+        stored = [r for f in args.tables for r in json.loads(f.read_text())["rows"]]
+        if stored and "case" in stored[0]:
+            forms = {(r["noise"], r["seed"], r["case"]): r for r in stored}  # a case run twice counts once
+            print(forms_tables(list(forms.values())))
+            return
         rows = {(r["noise"], r["seed"], r["valve"], tuple(r["hidden"])): r
-                for f in args.tables for r in json.loads(f.read_text())["rows"]}  # a case run twice counts once
+                for r in stored}  # a case run twice counts once
         print(tables(list(rows.values())))
         return
+    if args.forms is not None:
+        args.noise, args.out = args.noise or [0.005], args.out or FORMS_OUT
+        run_forms(args)
+        return
+    args.noise, args.out = args.noise or [0.005, 0.02, 0.05], args.out or OUT
     cases = []
     for noise in args.noise:
         for seed in range(args.seeds):
@@ -101,6 +145,112 @@ def tables(rows: list[dict]) -> str:
             cells.append(" ".join("✓" if r["identified"] else f"✗ ({', '.join(r['named']) or 'none'})"
                                   for r in found))
         lines.append(f"| {effect} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+# --- the independent-form batch ---------------------------------------------------------------------------
+OUTCOMES = ("agrees", "explained", "partly explained", "unexplained")
+
+
+def outcome(rec) -> str:
+    """`rec.outcome` when the library gives it, else read from the verdict and the named effects."""
+    given = getattr(rec, "outcome", None)
+    if given:
+        return str(given)
+    if not rec.final.effects:
+        return "agrees" if "within the noise" in rec.verdict else "unexplained"
+    return "partly explained" if rec.final.regions else "explained"
+
+
+def families(rec) -> list[str]:
+    """The named effect families (`rec.named_families()` when the library gives it, else the effect ids)."""
+    named = getattr(rec, "named_families", None)
+    return list(named()) if callable(named) else list(rec.final.effects)
+
+
+def classify(case: hf.Case, result: str, named: set[str], twins: set[str]) -> str:
+    """The README class of one case's result (see the module text)."""
+    if case.control:
+        return "false alarm" if named else ("quiet" if result == "agrees" else "noise misread")
+    if result == "agrees":
+        return "missed"
+    if not case.in_library:
+        fair = result == "explained" and named <= case.accept
+        return "honest" if result in ("unexplained", "partly explained") or fair else "overclaimed"
+    want = case.families
+    if named and want <= named | twins and named <= want | twins:
+        return "identified"
+    return "misnamed" if result == "explained" else result
+
+
+def run_case(case: hf.Case, level: float, seed: int) -> dict:
+    """Generate one case's data and reconcile it; the result row of the JSON file."""
+    t0 = time.perf_counter()
+    design, data, hidden = hf.case_data(case, level, seed, CACHE)
+    generated = time.perf_counter() - t0
+    cache = hf.cache_folder(CACHE, case.campaign)
+    t0 = time.perf_counter()
+    rec = reconcile(design, data, reconcile_settings(design), cache_dir=cache)
+    seconds = time.perf_counter() - t0
+    named = families(rec)
+    twins = {a for r in rec.rounds for a in r.alternatives}
+    result = outcome(rec)
+    return {"case": case.name, "group": case.group, "campaign": case.campaign, "noise_kind": case.noise,
+            "noise": level, "seed": seed, "hidden": hidden, "hidden_families": sorted(case.families),
+            "effects": list(rec.final.effects), "named": named, "values": rec.final.values, "outcome": result,
+            "class": classify(case, result, set(named), twins), "gap_before": rec.baseline.gap,
+            "gap_after": rec.final.gap, "verdict": rec.verdict, "seconds": seconds, "generate_seconds": generated}
+
+
+def selected_cases(groups: list[str], texts: list[str] | None) -> list[hf.Case]:
+    """The batch's cases in `groups` (all when empty) whose names contain any of `texts` (all when None)."""
+    return [c for c in hf.CASES if (not groups or c.group in groups)
+            and (texts is None or any(t in c.name for t in texts))]
+
+
+def run_forms(args: argparse.Namespace) -> None:
+    cases = selected_cases(args.forms, args.cases)
+    if not cases:
+        raise SystemExit("no case matches the given groups and --cases")
+    runs = [(c, level, seed) for seed in range(args.seeds) for level in args.noise for c in cases]
+    t0 = time.perf_counter()
+    for name in dict.fromkeys(c.campaign for c in cases):  # each campaign's tables once, before the workers
+        first = next(c for c in cases if c.campaign == name)
+        hf.case_data(first, args.noise[0], 0, CACHE)
+    for c in cases:
+        if "eddy_fine" in c.hidden:
+            hf.case_data(c, args.noise[0], 0, CACHE)
+    print(f"tables ready in {time.perf_counter() - t0:.0f} s; {len(runs)} cases", flush=True)
+    rows = Parallel(n_jobs=args.jobs, verbose=10)(delayed(run_case)(*r) for r in runs)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps({"rows": rows, "wall_seconds": time.perf_counter() - t0, "jobs": args.jobs},
+                              indent=1, default=float))
+    print(forms_tables(rows))
+
+
+CLASSES = ("identified", "partly explained", "unexplained", "misnamed", "missed", "honest", "overclaimed",
+           "false alarm", "quiet", "noise misread")
+
+
+def forms_tables(rows: list[dict]) -> str:
+    """The README tables of the independent batch: classes per group with times, then every case."""
+    present = [c for c in CLASSES if any(r["class"] == c for r in rows)]
+    lines = ["| campaign group | cases | " + " | ".join(present) + " | median s | worst s |",
+             "|---|---:|" + "---:|" * len(present) + "---:|---:|"]
+    for group in hf.GROUPS:
+        mine = [r for r in rows if r["group"] == group]
+        if not mine:
+            continue
+        counts = " | ".join(str(sum(r["class"] == c for r in mine)) for c in present)
+        seconds = [r["seconds"] for r in mine]
+        lines.append(f"| {group} | {len(mine)} | {counts} | {np.median(seconds):.0f} | {max(seconds):.0f} |")
+    lines += ["", "| case | noise | hidden | named | outcome | class | gap before → after (σ) | s |",
+              "|---|---|---|---|---|---|---:|---:|"]
+    for r in sorted(rows, key=lambda r: (list(hf.GROUPS).index(r["group"]), r["case"], r["noise"], r["seed"])):
+        hidden = ", ".join(r["hidden"]) or "–"
+        lines.append(f"| {r['case']} | {r['noise_kind']} {r['noise'] * 100:g} % | {hidden} | "
+                     f"{', '.join(r['named']) or '–'} | {r['outcome']} | {r['class']} | "
+                     f"{r['gap_before']:.2f} → {r['gap_after']:.2f} | {r['seconds']:.0f} |")
     return "\n".join(lines)
 
 
