@@ -77,6 +77,7 @@ class Effect:
     family: str = ""  # the family of forms it belongs to ("": its own id)
     form: str = ""  # short label of its functional form within the family, for the report
     observe: Observe | None = None  # sensor-side: (measurement, prediction SI, values) → what the sensor reads
+    costly: bool = False  # each prediction integrates a stiff ODE for long: fitted from one start, fewer steps
 
     @property
     def family_id(self) -> str:
@@ -377,7 +378,7 @@ EFFECTS: dict[str, Effect] = {e.id: e for e in (
     Effect("coil_heating_transient", "the coils warm during the step: R(t) follows T0 + ΔT·(1 − e^(−t/τ)), so the "
            "current sags after its rise", (Parameter("rise_K", "K", 0.0, 200.0, 20.0),
                                           Parameter("tau_s", "s", 0.02, 1000.0, 10.0, log=True)),
-           STEPS, _coil_warming, applies=_unheated, family="coil_heating", form="thermal lag"),
+           STEPS, _coil_warming, applies=_unheated, family="coil_heating", form="thermal lag", costly=True),
     Effect("source_resistance", "the driver and leads add a series resistance to every coil's circuit",
            (Parameter("R_s_ohm", "Ω", 0.0, 30.0, 1.0),), STEPS, _source_resistance),
     Effect("fluid_compressibility", "the fluid upstream is compressible: C = V/β lags the pressure build-up",

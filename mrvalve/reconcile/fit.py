@@ -80,6 +80,8 @@ CI_Z = 1.959964  # two-sided 95 %
 FD_STEP = 1e-3  # finite-difference step on the unit box of a parameter's bounds
 INSIDE = 2e-3  # how far inside its bounds (unit box) a fit starts
 MAX_FORWARD_CACHE = 256  # predictions kept per fitter, by config
+SCREENED = "screened on the lumped model's change on top of the eddy-current run"
+CONFIRMED = "screened on the lumped model's change, confirmed with full eddy-current runs"
 
 
 @dataclass(frozen=True)
@@ -251,11 +253,20 @@ def _round(fitter: _Fitter, current: ModelFit, candidates: list[Candidate], sign
                        and c.fit is not None)
     if not eligible:
         return Round(current, tuple(candidates), None, (), negligible)
-    best = eligible[0]
-    if current.values:  # screened with the earlier parameters held: now refit all
-        polished = _polished(fitter, current, best)
-        candidates = [polished if c.id == best.id else c for c in candidates]
-        best = polished
+    while True:
+        best = eligible[0]
+        if best.note == SCREENED:  # on the lumped model's change: confirm with full eddy-current runs
+            best = _confirmed(fitter, current, best)
+            candidates = [best if c.id == best.id else c for c in candidates]
+            if not (best.delta_bic >= significance and best.size is not None and best.size.practical):
+                eligible = eligible[1:]
+                if not eligible:
+                    return Round(current, tuple(candidates), None, (), negligible)
+                continue
+        elif current.values:  # screened with the earlier parameters held: now refit all
+            best = _polished(fitter, current, best)
+            candidates = [best if c.id == best.id else c for c in candidates]
+        break
     forms = tuple((c.id, c.delta_bic) for c in candidates if c.family == best.family)
     alternatives = tuple(c.id for c in eligible[1:] if c.family != best.family
                          and c.delta_bic >= best.delta_bic - INDISTINGUISHABLE)
@@ -282,13 +293,31 @@ def _skipped(design: Design, measurements: Sequence[Measurement], settings: Sett
 
 
 def _try(fitter: _Fitter, current: ModelFit, effect_id: str) -> Candidate:
-    """The current model plus one effect, only the new effect's parameters fitted (screening)."""
+    """The current model plus one effect, only the new effect's parameters fitted (screening).
+
+    On top of an eddy-current model, an effect that leaves the field alone is screened on the lumped model's
+    change added to the current model's eddy-current prediction (no new solver runs); `_round` confirms the
+    chosen one with full runs.
+    """
+    reference = fitter.reference_for(current, effect_id)
     try:
-        fit = fitter.fit(current.effects + (effect_id,), current.values, held=frozenset(current.values))
+        fit = fitter.fit(current.effects + (effect_id,), current.values, held=frozenset(current.values),
+                         reference=reference)
     except MrvalveError as exc:
         return Candidate(effect_id, None, -math.inf, f"could not be fitted: {exc}")
     fit = replace(fit, intervals={**fit.intervals, **current.intervals})  # held: as fitted before
-    return Candidate(effect_id, fit, current.bic - fit.bic, size=fitter.size(current, fit))
+    return Candidate(effect_id, fit, current.bic - fit.bic, SCREENED if reference else "",
+                     size=fitter.size(current, fit))
+
+
+def _confirmed(fitter: _Fitter, current: ModelFit, screened: Candidate) -> Candidate:
+    """`screened` evaluated with full eddy-current runs at its screened values (intervals as screened)."""
+    try:
+        fit = fitter.fit(screened.fit.effects, screened.fit.values, held=frozenset(screened.fit.values))
+    except MrvalveError as exc:
+        return Candidate(screened.id, None, -math.inf, f"could not be confirmed: {exc}")
+    fit = replace(fit, intervals=screened.fit.intervals)
+    return Candidate(screened.id, fit, current.bic - fit.bic, CONFIRMED, size=fitter.size(current, fit))
 
 
 def _polished(fitter: _Fitter, current: ModelFit, screened: Candidate) -> Candidate:
@@ -316,6 +345,7 @@ class _Fitter:
         self.order = [np.argsort(abscissa(m), kind="stable") for m in forward.measurements]
         self.signal = [float(np.ptp(y)) or float(np.max(np.abs(y))) or 1.0 for y in self.data]
         self._cache: dict[tuple, dict[int, np.ndarray]] = {}
+        self._reference: ModelFit | None = None
 
     def parameters(self, effects: tuple[str, ...]) -> list[tuple[str, Parameter]]:
         out = [(f.key, f.parameter(self.design.raw)) for f in self.free]
@@ -346,7 +376,23 @@ class _Fitter:
         raw = self.configured(effects, values)
         return sensor_readings(effects, values, self.forward.measurements, self._forward(raw, tuple(which)))
 
+    def reference_for(self, current: ModelFit, effect_id: str) -> ModelFit | None:
+        """`current` when it is an eddy-current model and `effect_id` leaves the field alone, so that the
+        candidate can be screened on the lumped model's change (see `_try`); else None."""
+        e = EFFECTS[effect_id]
+        transient = (current.raw.get("response") or {}).get("model") == "transient"
+        return current if transient and not e.magnetic and effect_id != "eddy_currents" else None
+
     def _forward(self, raw: dict, which: tuple[int, ...]) -> dict[int, np.ndarray]:
+        """The forward model's predictions; with a reference model set (`fit(reference=…)`), its eddy-current
+        prediction plus the lumped model's change from it to `raw`."""
+        if self._reference is None:
+            return self._plain(raw, which)
+        ref = self._reference.raw
+        true, lumped, now = self._plain(ref, which), self._plain(_lumped(ref), which), self._plain(_lumped(raw), which)
+        return {k: now[k] + true[k] - lumped[k] for k in which}
+
+    def _plain(self, raw: dict, which: tuple[int, ...]) -> dict[int, np.ndarray]:
         key = (config_hash(raw), which)
         if key not in self._cache:
             if len(self._cache) >= MAX_FORWARD_CACHE:
@@ -355,8 +401,16 @@ class _Fitter:
         return self._cache[key]
 
     def fit(self, effects: tuple[str, ...], start: dict[str, float] | None = None,
-            held: frozenset[str] = frozenset()) -> ModelFit:
-        """Fit the parameters of `effects` (and the free ones), starting from `start`; `held` ones stay there."""
+            held: frozenset[str] = frozenset(), reference: ModelFit | None = None) -> ModelFit:
+        """Fit the parameters of `effects` (and the free ones), starting from `start`; `held` ones stay there.
+        With `reference`, predictions are the reference's plus the lumped model's change (see `_forward`)."""
+        self._reference = reference
+        try:
+            return self._fit(effects, start, held)
+        finally:
+            self._reference = None
+
+    def _fit(self, effects: tuple[str, ...], start: dict[str, float] | None, held: frozenset[str]) -> ModelFit:
         start = start or {}
         every = self.parameters(effects)
         params = [(name, p) for name, p in every if name not in held]
@@ -393,13 +447,15 @@ class _Fitter:
 
     def _least_squares(self, effects, params, touched, u0, held_values, box):
         whitened = _Memo(self._whitened(effects, box, touched, held_values))
-        expensive = self._expensive(effects, touched)
+        eddy = self._reference is None and self._eddy(effects, touched)
+        expensive = eddy or any(EFFECTS[e].magnetic or EFFECTS[e].costly for e in effects)
 
         def cost(u: np.ndarray) -> float:
             return float(np.sum(robust_residuals(whitened(u)) ** 2))
 
         starts = _starts(u0, expensive)
-        if len(u0) == 1:  # a coarse scan first: one-parameter effects are often far from their initial guess
+        if len(u0) == 1 and not eddy:  # a coarse scan first: one-parameter effects are often far from their
+            # initial guess (each eddy-current σ costs solver runs, and its misfit is monotone on either side)
             grid = starts + [np.array([u]) for u in np.linspace(INSIDE, 1.0 - INSIDE, 4 if expensive else 7)]
             starts = [min(grid, key=cost)]  # ties keep the given start
         best = None
@@ -411,11 +467,11 @@ class _Fitter:
                 best = res
         return best.x, best.jac, float(best.cost)
 
-    def _expensive(self, effects, touched) -> bool:
-        """True when a prediction needs new field solutions (eddy-current runs or tables)."""
+    def _eddy(self, effects, touched) -> bool:
+        """True when a prediction needs eddy-current runs (a step under the transient response)."""
         kinds = {self.forward.measurements[k].kind for k in touched}
         transient = "eddy_currents" in effects or self.forward.base.raw.get("response", {}).get("model") == "transient"
-        return bool(kinds & STEPS) and transient or any(EFFECTS[e].magnetic for e in effects)
+        return bool(kinds & STEPS) and transient
 
     def _intervals(self, params, box, u, jac, cost, touched) -> dict[str, tuple[float, float]]:
         """95 % intervals from the Jacobian of the whitened residuals, scaled by the reduced χ² and the noise's
@@ -469,6 +525,15 @@ def sensor_readings(effects: Sequence[str], values: dict[str, float], measuremen
     """`predictions` (SI, by measurement index) as the rig's sensors read them, for a model of `effects` at
     `values` ("<effect>.<parameter>" → value): see `effects.sensor_readings`."""
     return effects_sensor_readings({e: _own(EFFECTS[e], e, values) for e in effects}, measurements, predictions)
+
+
+def _lumped(raw: dict) -> dict:
+    """`raw` with the lumped step response instead of the eddy-current one."""
+    out = copy.deepcopy(raw)
+    response = out.setdefault("response", {})
+    response["model"] = "lumped"
+    response.pop("steel_conductivity_MS_m", None)
+    return out
 
 
 def _own(effect, effect_id: str, values: dict[str, float]) -> dict[str, float]:
