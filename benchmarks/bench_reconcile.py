@@ -178,7 +178,7 @@ def classify(case: hf.Case, result: str, named: set[str], twins: set[str]) -> st
         fair = result == "explained" and named <= case.accept
         return "honest" if result in ("unexplained", "partly explained") or fair else "overclaimed"
     want = case.families
-    if named and want <= named | twins and named <= want | twins:
+    if named and want <= named | twins | case.accept and named <= want | twins | case.accept:
         return "identified"
     return "misnamed" if result == "explained" else result
 

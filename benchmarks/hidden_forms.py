@@ -536,7 +536,7 @@ class Hidden:
     stage: int  # 0 fluid and hydraulics on the parts; 1 circuit and dynamics; 2 sensors (on the totals)
     ranges: dict[str, tuple[float, float]]
     apply: Callable[[Bench, Parts, Mapping[str, float]], Parts]
-    accept: frozenset[str] = field(default_factory=frozenset)  # out of library: families that are fair names
+    accept: frozenset[str] = field(default_factory=frozenset)  # other families that are fair names on these data
 
     @property
     def meaning(self) -> str:
@@ -570,14 +570,17 @@ HIDDEN: dict[str, Hidden] = {h.name: h for h in (
            _compressibility),
     Hidden("eddy_fine", "eddy_currents", 1, {"sigma_MS_m": (2.0, 8.0), "h_max_mm": (0.7, 0.7)}, _eddy_fine),
     Hidden("zero_drift", "friction_offset", 2, {"z0_bar": (0.5, 1.5), "drift_bar": (0.2, 0.6)}, _zero_drift),
-    Hidden("dead_time_dp", "sensor_dead_time", 2, {"delay_ms": (2.0, 5.0)}, _on("dp", _dead_time)),
-    Hidden("lag_dp", "sensor_lag", 2, {"tau_ms": (3.0, 8.0)}, _on("dp", _sensor_lag)),
-    Hidden("lag_current", "sensor_lag", 2, {"tau_ms": (3.0, 8.0)}, _on("current", _sensor_lag)),
+    Hidden("dead_time_dp", "pressure_sensor", 2, {"delay_ms": (2.0, 5.0)}, _on("dp", _dead_time)),
+    Hidden("lag_dp", "pressure_sensor", 2, {"tau_ms": (3.0, 8.0)}, _on("dp", _sensor_lag),
+           frozenset({"chain_formation"})),  # a lag of the reading is a chain lag of the field part
+    Hidden("lag_current", "current_sensor", 2, {"tau_ms": (3.0, 8.0)}, _on("current", _sensor_lag)),
     Hidden("quadratic_sensor", None, 2, {"c": (0.04, 0.08)}, _quadratic_sensor),
-    Hidden("late_supply", None, 2, {"delay_ms": (6.0, 6.0)}, _late_supply, frozenset({"sensor_dead_time"})),
+    Hidden("late_supply", None, 2, {"delay_ms": (6.0, 6.0)}, _late_supply,
+           frozenset({"current_sensor", "pressure_sensor"})),
 )}
 """The generator's effects by name. `family` is the library family that should be named (the existing effect
-ids; `sensor_dead_time`, `sensor_lag`, `remanence` and `viscosity_drift` are the families issue 14 asks for)."""
+families; `remanence` and `viscosity_drift` are families the library does not hold yet, so those cases can at
+best be partly explained)."""
 
 
 def draw(name: str, rng: np.random.Generator) -> dict[str, float]:
