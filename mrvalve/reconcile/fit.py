@@ -57,7 +57,7 @@ from ..evaluation.spec import eval_spec
 from ..io.config import design_from_dict
 from ..io.keypath import get_key, set_key
 from ..io.yamlsource import Section, Source
-from .effects import EFFECTS, STEPS, Parameter
+from .effects import EFFECTS, FAMILIES, STEPS, Parameter
 from .effects import sensor_readings as effects_sensor_readings
 from .forward import Forward
 from .measured import Measurement
@@ -119,14 +119,13 @@ def expand_families(ids: Sequence[str]) -> tuple[str, ...]:
     """
     out: list[str] = []
     for i in ids:
-        forms = [e.id for e in EFFECTS.values() if e.family_id == i] or [i]
+        forms = FAMILIES.get(i, (i,))
         out += [f for f in forms if f not in out]
     return tuple(out)
 
 
-def _known(ids: Sequence[str]) -> list[str]:
-    families = {e.family_id for e in EFFECTS.values()}
-    return [i for i in ids if i not in EFFECTS and i not in families]
+def _unknown(ids: Sequence[str]) -> list[str]:
+    return [i for i in ids if i not in EFFECTS and i not in FAMILIES]
 
 
 def reconcile_settings(design: Design, max_effects: int | None = None,
@@ -151,9 +150,9 @@ def reconcile_settings(design: Design, max_effects: int | None = None,
     from_config = candidates is None and sec.has("effects")
     ids = tuple(candidates) if candidates is not None else (
         tuple(sec.child("effects").data or ()) if from_config else tuple(EFFECTS))
-    unknown = _known(ids)
+    unknown = _unknown(ids)
     if unknown:
-        families = sorted({e.family_id for e in EFFECTS.values() if e.family_id not in EFFECTS})
+        families = sorted(f for f, forms in FAMILIES.items() if len(forms) > 1)
         message = (f"unknown effect {', '.join(map(repr, unknown))} (known: {', '.join(EFFECTS)}; families: "
                    f"{', '.join(families) or 'none'})")
         raise sec.error(message, "effects") if from_config else MrvalveError(message)
@@ -270,13 +269,9 @@ def _round(fitter: _Fitter, current: ModelFit, candidates: list[Candidate], sign
     forms = tuple((c.id, c.delta_bic) for c in candidates if c.family == best.family)
     alternatives = tuple(c.id for c in eligible[1:] if c.family != best.family
                          and c.delta_bic >= best.delta_bic - INDISTINGUISHABLE)
-    alternatives = tuple(dict.fromkeys(EFFECTS[a].family_id if _forms(a) > 1 else a for a in alternatives))
+    alternatives = tuple(dict.fromkeys(EFFECTS[a].family_id if len(FAMILIES[EFFECTS[a].family_id]) > 1 else a
+                                       for a in alternatives))
     return Round(current, tuple(candidates), best.id, alternatives, negligible, forms if len(forms) > 1 else ())
-
-
-def _forms(effect_id: str) -> int:
-    family = EFFECTS[effect_id].family_id
-    return sum(e.family_id == family for e in EFFECTS.values())
 
 
 def _skipped(design: Design, measurements: Sequence[Measurement], settings: Settings) -> dict[str, str]:

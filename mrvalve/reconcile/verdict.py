@@ -11,8 +11,10 @@ effective sample size):
   never named as found, and the final model stays the baseline;
 * **partly explained** — effects were named but systematic regions remain,
   a measurement that the named effects cannot change (a coil current under
-  a fluid effect) stays off, or the overall gap stays above AT_NOISE σ: the
-  notes say where, how large, which way;
+  a fluid effect) stays off, or the overall gap stays above AT_NOISE σ with
+  residual signs that run in long stretches (runs test z < RUNS_Z: a shape;
+  a gap above the noise with random signs is an underestimated σ, common on
+  short sweeps): the notes say where, how large, which way;
 * **explained** — effects were named and nothing systematic is left.
 """
 
@@ -29,6 +31,7 @@ from .results import AT_NOISE, PRACTICAL_NOISE, PRACTICAL_SIGNAL, ModelFit, Roun
 
 EXPLAINED_SHARE = 0.5  # of the excess misfit gap² − 1 that named effects must remove
 SHOWN_REGIONS = 3  # regions quoted per note
+RUNS_Z = -2.5  # runs-test z below which a measurement's residual signs cluster (a shape, not noise)
 
 
 def explained_share(before: ModelFit, after: ModelFit, which: Sequence[int] | None = None) -> float:
@@ -83,9 +86,11 @@ def judge(baseline: ModelFit, final: ModelFit, rounds: Sequence[Round], measurem
         return "unexplained", text, _left(baseline, (), measurements), baseline
     named = _named(rounds)
     notes = _left(final, final.effects, measurements)
-    if final.gap > AT_NOISE:
-        notes += (f"the gap stays at {final.gap:.2f} σ, above the noise ({AT_NOISE:g} σ): a shape the named effects "
-                  "do not follow is spread over the data (see the smoothed residuals in the plots)",)
+    shaped = [d.label for d in final.datasets if d.gap.normalised > AT_NOISE and d.gap.runs_z < RUNS_Z]
+    if final.gap > AT_NOISE and shaped:
+        notes += (f"the gap stays at {final.gap:.2f} σ, above the noise ({AT_NOISE:g} σ), and the residual signs of "
+                  f"{', '.join(shaped)} run in long stretches: a shape the named effects do not follow is spread "
+                  "over the data (see the smoothed residuals in the plots)",)
     text = f"missing: {named}; the gap shrank from {baseline.gap:.2f} σ to {final.gap:.2f} σ"
     if notes:
         left = sum(len(r) for r in mattering(final, measurements))

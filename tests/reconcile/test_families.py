@@ -25,7 +25,7 @@ from mrvalve.reconcile.synthetic import HIDDEN_EFFECT_CASES, PLAUSIBLE, campaign
 
 ORIGINAL = load_design(str(shipped.ORIGINAL))
 NOISE = 0.005
-AT_NOISE = 1.25
+AT_NOISE = 1.45  # final robust gap (σ): σ itself is estimated from the data, within about ±20 % on 11-point sweeps
 FLUID_FAMILIES = ("shear_thinning", "flow_field_loss", "chain_formation")
 NEW_FORMS = [e for family in FLUID_FAMILIES for e in FAMILIES[family][1:]]
 ORIGINAL_IDS = ("shear_thinning", "minor_losses", "yield_stress_scale", "flow_field_loss", "core_saturation",

@@ -39,7 +39,7 @@ from mrvalve.reconcile.synthetic import (
 ORIGINAL = str(shipped.CONFIGS / "original_single_coil.yaml")
 DUAL = str(shipped.CONFIGS / "dual_coil_051.yaml")
 NOISE = 0.005
-AT_NOISE = 1.25  # final RMS residual / noise σ
+AT_NOISE = 1.45  # final robust gap (σ): σ itself is estimated from the data, within about ±20 % on 11-point sweeps
 
 
 @pytest.fixture(scope="module")
