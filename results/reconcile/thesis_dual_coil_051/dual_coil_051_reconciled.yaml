@@ -62,22 +62,27 @@ requirements:
   max_radius_mm: 50
 response:
   model: transient
-  steel_conductivity_MS_m: 27.36585754874545
+  steel_conductivity_MS_m: 13.98143516308929
+materials:
+  aluminium:
+    like: aluminium
+    conductivity: 77798128.88841417
 reconciled:
   data:
   - examples/thesis/dual051_large_current.csv
   - examples/thesis/dual051_small_current.csv
-  verdict: 'missing: eddy_currents; the gap shrank from 8.70 σ to 2.40 σ; 1 systematic regions remain'
-  gap_before_sigma: 8.703956704779696
-  gap_after_sigma: 2.396883783407993
+  verdict: 'partly explained: missing: eddy_currents; the gap shrank from 4.78 σ to 2.15 σ; 1 systematic
+    regions remain (see the notes)'
+  gap_before_sigma: 4.776015497015506
+  gap_after_sigma: 2.1526597665186014
   effects:
   - id: eddy_currents
     meaning: 'induced currents in the solid steel: a fast initial current rise and a lagging field'
     parameters:
       sigma_MS_m:
-        value: 27.36585754874545
+        value: 13.98143516308929
         ci95:
-        - 7.275456937974737
-        - 30.000000000000004
+        - 6.910609587594046
+        - 28.287016759071015
         unit: MS/m
-    delta_bic: 24.702435821413196
+    delta_bic: 19.973099061675292

@@ -20,7 +20,7 @@ geometry:
 materials:
   spacer_aluminium:
     like: aluminium
-    conductivity: 0.00014288127806594275
+    conductivity: 35000000.0
 coils:
 - name: small
   turns: 200
@@ -48,28 +48,29 @@ hydraulics:
   c: yang
 response:
   model: transient
-  steel_conductivity_MS_m: 29.999999999528153
+  steel_conductivity_MS_m: 29.999999993185785
 reconciled:
   data:
   - examples/thesis/dual051_large_current.csv
   - examples/thesis/dual051_small_current.csv
-  verdict: 'missing: eddy_currents; the gap shrank from 8.70 σ to 1.57 σ'
-  gap_before_sigma: 8.703956704779696
-  gap_after_sigma: 1.5749474012712228
+  verdict: 'partly explained: missing: eddy_currents; the gap shrank from 4.78 σ to 1.92 σ; 1 systematic
+    regions remain (see the notes)'
+  gap_before_sigma: 4.776015497015506
+  gap_after_sigma: 1.9163793640767308
   effects:
   - id: eddy_currents
     meaning: 'induced currents in the solid steel: a fast initial current rise and a lagging field'
     parameters:
       sigma_MS_m:
-        value: 29.999999999528153
+        value: 29.999999993185785
         ci95:
-        - 16.671868269693455
-        - 30.000000000000004
+        - 10.06014027563487
+        - 29.99999999999999
         unit: MS/m
-    delta_bic: 25.520004424100044
+    delta_bic: 18.640750357020018
   free_parameters:
     materials.spacer_aluminium.conductivity:
-      value: 0.00014288127806594275
+      value: 35000000.0
       ci95:
-      - 0.0
-      - 48511.516536322284
+      - 35000000.0
+      - 35000000.0

@@ -45,6 +45,6 @@ reconciled:
   - examples/thesis/original_12V_current.csv
   - examples/thesis/original_6V_current.csv
   verdict: 'the model agrees with the data within the noise (gap 1.29 σ): no effect is missing'
-  gap_before_sigma: 1.2903622386748614
-  gap_after_sigma: 1.2903622386748614
+  gap_before_sigma: 1.28960126102111
+  gap_after_sigma: 1.28960126102111
   effects: []
