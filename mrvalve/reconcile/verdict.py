@@ -4,7 +4,10 @@ After the search, the final model's residuals are tested again (the
 systematic-region analysis of residuals.py, |z| > 4 with the noise's
 effective sample size):
 
-* **agrees** — nothing was named and the baseline is within the noise;
+* **agrees** — nothing was named and the baseline is within the noise: no
+  systematic region of practical size, and a gap above AT_NOISE only without a
+  shape (random residual signs: the noise is larger or more correlated than
+  its estimate, common on short sweeps);
 * **unexplained** — no candidate brings the gap down to the noise: nothing
   was named, or the named effects remove less than EXPLAINED_SHARE of the
   excess misfit (gap² − 1). The best of a bad lot is then reported as tried,
@@ -70,11 +73,13 @@ def judge(baseline: ModelFit, final: ModelFit, rounds: Sequence[Round], measurem
     """(outcome, verdict sentence, notes, final model) of a search that ended at `final`."""
     prefix = f"{stopped}; " if stopped else ""
     if not final.effects:
-        if baseline.gap <= AT_NOISE and not any(mattering(baseline, measurements)):
+        if not any(mattering(baseline, measurements)) and not (baseline.gap > AT_NOISE and _shaped(baseline)):
             small = f"; {len(baseline.regions)} small systematic deviations (below {PRACTICAL_NOISE:g} σ or " \
                     f"{PRACTICAL_SIGNAL:.0%} of the signal)" if baseline.regions else ""
+            above = ("; the scatter exceeds the estimated σ but has no shape: the noise is larger or more "
+                     "correlated than its estimate") if baseline.gap > AT_NOISE else ""
             return "agrees", (f"{prefix}the model agrees with the data within the noise (gap {baseline.gap:.2f} σ"
-                              f"{small}): no effect is missing"), (), baseline
+                              f"{small}{above}): no effect is missing"), (), baseline
         return "unexplained", prefix + _unexplained(baseline, rounds), _left(baseline, (), measurements), baseline
     touched = set().union(*(EFFECTS[e].touches for e in final.effects))
     share = explained_share(baseline, final, [k for k, m in enumerate(measurements) if m.kind in touched])
@@ -86,7 +91,7 @@ def judge(baseline: ModelFit, final: ModelFit, rounds: Sequence[Round], measurem
         return "unexplained", text, _left(baseline, (), measurements), baseline
     named = _named(rounds)
     notes = _left(final, final.effects, measurements)
-    shaped = [d.label for d in final.datasets if d.gap.normalised > AT_NOISE and d.gap.runs_z < RUNS_Z]
+    shaped = _shaped(final)
     if final.gap > AT_NOISE and shaped:
         notes += (f"the gap stays at {final.gap:.2f} σ, above the noise ({AT_NOISE:g} σ), and the residual signs of "
                   f"{', '.join(shaped)} run in long stretches: a shape the named effects do not follow is spread "
@@ -97,6 +102,11 @@ def judge(baseline: ModelFit, final: ModelFit, rounds: Sequence[Round], measurem
         return "partly explained", f"{prefix}partly explained: {text}; {left} systematic regions remain (see the " \
                                    "notes)", notes, final
     return "explained", f"{prefix}{text}", (), final
+
+
+def _shaped(fit: ModelFit) -> list[str]:
+    """The measurements whose residual is above the noise with signs that run in long stretches (a shape)."""
+    return [d.label for d in fit.datasets if d.gap.normalised > AT_NOISE and d.gap.runs_z < RUNS_Z]
 
 
 def _unexplained(baseline: ModelFit, rounds: Sequence[Round]) -> str:

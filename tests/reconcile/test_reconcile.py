@@ -58,8 +58,12 @@ def named(rec) -> set[str]:
     return set(rec.final.effects)
 
 
+SAME_CURVE = {"pressure_sensor": "chain_formation"}  # a lag of the ΔP reading is a chain lag at constant flow
+
+
 def family(effect_id: str) -> str:
-    return EFFECTS[effect_id].family_id if effect_id in EFFECTS else effect_id
+    name = EFFECTS[effect_id].family_id if effect_id in EFFECTS else effect_id
+    return SAME_CURVE.get(name, name)
 
 
 def assert_found(hidden, rec):
