@@ -281,7 +281,7 @@ def test_classes_of_the_readme_table():
     assert bench.classify(control, "agrees", set(), set()) == "quiet"
     assert bench.classify(outside, "explained", {"chain_formation"}, set()) == "overclaimed"
     assert bench.classify(outside, "partly explained", {"chain_formation"}, set()) == "honest"
-    assert bench.classify(outside, "explained", {"sensor_dead_time"}, set()) == "honest"
+    assert bench.classify(outside, "explained", {"current_sensor", "pressure_sensor"}, set()) == "honest"
     assert bench.classify(pair, "explained", {"coil_heating", "source_resistance"}, set()) == "identified"
     assert bench.classify(pair, "explained", {"coil_heating"}, set()) == "misnamed"
     assert bench.classify(pair, "unexplained", set(), set()) == "unexplained"
