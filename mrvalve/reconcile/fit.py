@@ -226,11 +226,10 @@ def reconcile(design: Design, measurements: Sequence[Measurement], settings: Set
             candidates.append(_try(fitter, current, effect_id))
         rounds.append(_round(fitter, current, candidates, settings.significance))
         chosen = rounds[-1].chosen
+        if chosen is not None:
+            current = next(c.fit for c in rounds[-1].candidates if c.id == chosen)
         if chosen is None or stopped:
-            if chosen is not None:
-                current = next(c.fit for c in rounds[-1].candidates if c.id == chosen)
             break
-        current = next(c.fit for c in rounds[-1].candidates if c.id == chosen)
     say("testing what is left")
     outcome, verdict, notes, final = judge(baseline, current, rounds, forward.measurements, stopped)
     return Reconciliation(design.name, tuple(measurements), tuple(n.sigma for n in fitter.noise), settings,
