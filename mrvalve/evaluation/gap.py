@@ -15,7 +15,7 @@ from ..hydraulics.annulus import Annulus, PressureDrop, pressure_drop
 from ..hydraulics.dynamics import pressure_build_up
 from ..magnetics.solution import ProbeResult
 from ..magnetics.transient import GapPressure
-from ..tables.table import Table
+from ..tables.table import Table, grid_interpolator
 from .response import StepResponse, step_response
 from .spec import EvalSpec
 
@@ -90,11 +90,9 @@ def field_dp_along(table: Table, resp: StepResponse, spec: EvalSpec, annulus: An
         np.searchsorted(t, np.geomspace(max(t[1], 1e-9), t[-1], samples // 2)),
         np.linspace(0, len(t) - 1, samples // 2).astype(int),
     ]).clip(0, len(t) - 1))
-    values = np.empty(len(pick))
-    for k, idx in enumerate(pick):
-        z, h = table.profile(probe, _clip(table, resp.currents[idx]))
-        values[k] = pressure_drop_for(spec, annulus, flow, z, h).field[0]
-    return np.interp(t, t[pick], values)
+    z, h = table.profiles[probe]
+    profiles = grid_interpolator(table.axes, h)(np.array([_clip(table, resp.currents[idx]) for idx in pick]))
+    return np.interp(t, t[pick], profile_field_dp(spec, annulus, flow, z, profiles))
 
 
 def profile_field_dp(spec: EvalSpec, annulus: Annulus, flow: float, z, profiles) -> np.ndarray:

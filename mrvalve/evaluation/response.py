@@ -57,8 +57,9 @@ SETTLE_RTOL = 1e-6  # settled: every current within this × the current scale of
 SIGNAL_SETTLE_RTOL = 1e-4  # `times`: change over the last 10 % of the run, × the signal's excursion
 CAP_FACTOR = 200.0  # default runs give up after this many bounding time constants
 RANGE_MARGIN = 1e-6  # of each axis span: how far past the table's edge integration error may go
-RTOL = 1e-9
-ATOL_REL = 1e-11  # × the current scale (A)
+RTOL = 1e-7  # coupled coils: the 63 %/95 % times move by ≲ 1e-6 against 1e-9, at 0.4× the steps
+ATOL_REL = 1e-10  # × the current scale (A)
+HEATED_RTOL, HEATED_ATOL_REL = 1e-9, 1e-11  # a heated run: its slow thermal sag is read to 1e-8 of the current
 N_SAMPLES = 2001  # uniform samples added to the solver's own steps
 SUBSTEPS = 4  # a heated run's samples added inside each solver step
 
@@ -256,8 +257,8 @@ def _equations(table: Table, lmat: InductanceFn, closed: np.ndarray, circuit: _C
                i0: np.ndarray, cold: np.ndarray) -> tuple[Rhs, Rhs | None]:
     """(di/dt, its Jacobian or None) of the closed coils: di/dt = L_d(i)⁻¹·(V − (R(t) + Rs)·i), in A/s.
 
-    Several coils: the table's L_d matrix, interpolated linearly (by hand when
-    heated, see `_fast_inductance`), and a finite-difference Jacobian. One (heated) coil: the Hermite L_d of
+    Several coils: the table's L_d matrix, interpolated linearly (by hand, see
+    `_fast_inductance`), and a finite-difference Jacobian. One (heated) coil: the Hermite L_d of
     `_hermite_inductance`, as the quadrature path uses, so a heated and an
     unheated coil see the same inductance; in scalar arithmetic with the
     exact Jacobian, which makes a 30 s run take a few hundred steps in ~0.3 s.
@@ -265,7 +266,7 @@ def _equations(table: Table, lmat: InductanceFn, closed: np.ndarray, circuit: _C
     lo, hi = _bounds(table)
     if len(closed) > 1:
         full = i0.copy()
-        matrix = _fast_inductance(table, lmat) if circuit.heated else lmat  # unheated: today's runs, bit for bit
+        matrix = _fast_inductance(table, lmat)
         block, low, high = np.ix_(closed, closed), lo[closed], hi[closed]
 
         def rhs(t, y):
@@ -400,8 +401,9 @@ def _integrate(table: Table, lmat: InductanceFn, rhs: Rhs, jac: Rhs | None, clos
             raise MrvalveError(f"duration must be positive, not {duration:g} s")
         t_end = float(duration)
     options = {} if jac is None else {"jac": jac}
+    rtol, atol = (HEATED_RTOL, HEATED_ATOL_REL) if circuit.heated else (RTOL, ATOL_REL)
     sol = solve_ivp(rhs, (0.0, t_end), i0[closed], method="Radau", dense_output=True, events=events,
-                    rtol=RTOL, atol=ATOL_REL * scale, **options)
+                    rtol=rtol, atol=atol * scale, **options)
     if not sol.success:
         raise MrvalveError(f"the step response failed to integrate: {sol.message}")
     _raise_if_left_table(table, sol, closed)
@@ -491,7 +493,7 @@ def _inductance_stack(table: Table) -> np.ndarray:
 
 
 def _fast_inductance(table: Table, lmat: InductanceFn) -> InductanceFn:
-    """`lmat` (linear interpolation of L_d, extrapolating) at one point, by hand: equal to round-off, 2–3× faster.
+    """`lmat` (linear interpolation of L_d, extrapolating) at one point, by hand: equal to round-off, ~8× faster.
 
     Falls back to `lmat` for an axis with a single current.
     """
