@@ -48,8 +48,9 @@ class CoilStep:
     name: str  # coil name or "all"
     voltages: dict[str, float]  # V, the stepped supplies
     response: StepResponse
-    gap_h: np.ndarray  # A/m along the response
-    field_dp: np.ndarray  # Pa along the response at the response flow, through the configured pressure lags
+    gap_h: np.ndarray | None  # A/m along the response (None when the spec's signals leave the field out)
+    field_dp: np.ndarray | None  # Pa along the response at the response flow, through the configured pressure
+    # lags (None when the spec's signals leave the pressure out)
     l_over_r: float  # s, secant L/(R+Rs) at the final current
     times: dict[str, tuple[float, float]]  # signal → (t63, t95), s
 
@@ -159,11 +160,14 @@ def _steps(design: Design, table: Table, spec: EvalSpec, annulus: Annulus, probe
     resistance = {c.name: c.resistance for c in coils}
     source = {c.name: c.source_resistance for c in coils}
     out = []
-    for name, voltages in _drives(design):
+    for name, voltages in _drives(design, spec.steps):
         sub, resp = supply_step(design, table, voltages)
-        gap_h = _active_field(sub, resp, probe)
-        field_dp = step_field_dp(spec, annulus, sub, probe, spec.hydraulics.response_flow, resp)
-        times = {"current": _times_of_driven(resp), "field": resp.times(gap_h), "pressure": resp.times(field_dp)}
+        gap_h = _active_field(sub, resp, probe) if "field" in spec.signals else None
+        field_dp = (step_field_dp(spec, annulus, sub, probe, spec.hydraulics.response_flow, resp)
+                    if "pressure" in spec.signals else None)
+        times = {"current": _times_of_driven(resp)} if "current" in spec.signals else {}
+        times |= {signal: resp.times(values) for signal, values in (("field", gap_h), ("pressure", field_dp))
+                  if values is not None}
         if name in resistance:
             final = float(resp.currents[-1, resp.coil_names.index(name)])
             l_over_r = time_constant(sub, name, final, resistance[name], source[name])
@@ -173,12 +177,12 @@ def _steps(design: Design, table: Table, spec: EvalSpec, annulus: Annulus, probe
     return tuple(out)
 
 
-def _drives(design: Design) -> list[tuple[str, dict[str, float]]]:
-    """Each coil's supply step alone, then all of them together."""
+def _drives(design: Design, steps: tuple[str, ...] | None = None) -> list[tuple[str, dict[str, float]]]:
+    """Each coil's supply step alone, then all of them together; only those named in `steps` unless it is None."""
     drives = [(c.name, {c.name: c.supply_voltage}) for c in design.geometry.coils if c.supply_voltage]
     if len(drives) > 1:
         drives.append(("all", {name: v for _, d in drives for name, v in d.items()}))
-    return drives
+    return drives if steps is None else [(name, v) for name, v in drives if name in steps]
 
 
 def _transient_steps(design: Design, table: Table, spec: EvalSpec, annulus: Annulus,
@@ -186,7 +190,7 @@ def _transient_steps(design: Design, table: Table, spec: EvalSpec, annulus: Annu
     """Supply steps through the eddy-current solver; idle coils sit behind their flyback diodes."""
     model = eddy_current_model(design, spec)
     out = []
-    for name, voltages in _drives(design):
+    for name, voltages in _drives(design, spec.steps):
         tr = model.step(voltages, TRANSIENT_DURATION, flow=spec.hydraulics.response_flow, idle="diode")
         field_dp = lagged_field_dp(spec, annulus, table, probe, spec.hydraulics.response_flow, tr.t, tr.field_dp,
                                    tr.steady_currents)

@@ -82,6 +82,9 @@ class FluidSpec:
         return self.thinning if self.thinning is not None else self.viscosity
 
 
+STEP_SIGNALS = ("current", "field", "pressure")  # what a supply step's 63 % / 95 % times are read off
+
+
 @dataclass(frozen=True)
 class HydraulicsSpec:
     model: str
@@ -130,6 +133,8 @@ class EvalSpec:
     states: tuple[CoilState, ...]
     requirements: tuple[Requirement, ...]
     response: ResponseSpec = ResponseSpec()
+    steps: tuple[str, ...] | None = None  # the supply steps to run (coil names, "all"); None: each coil, then all
+    signals: tuple[str, ...] = STEP_SIGNALS  # the step signals to time
 
 
 def eval_spec(design: Design) -> EvalSpec:
@@ -417,7 +422,7 @@ def _requirement_params(sec: Section, kind: str, coils: list[str]) -> dict:
         coil = sec.string("coil")
         if coil not in coils:
             raise sec.error(f"no coil named {coil!r} (coils: {', '.join(coils)})", "coil")
-        signal = sec.string("signal", "current", choices=("current", "field", "pressure"))
+        signal = sec.string("signal", "current", choices=STEP_SIGNALS)
         return {"coil": coil, "max": sec.number("max_ms", positive=True) * MS, "signal": signal}
     if kind == "gap_field":
         sec.reject_unknown(common + ("min_kApm",))

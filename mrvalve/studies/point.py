@@ -26,13 +26,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from threadpoolctl import threadpool_limits
 
-from ..design import Design
+from ..design import Design, config_hash
 from ..errors import ConfigError, MrvalveError
 from ..evaluation.evaluate import Evaluation, evaluate
 from ..evaluation.figures import figure_columns
-from ..evaluation.spec import eval_spec
+from ..evaluation.scoring import scored_axes, scored_spec
+from ..evaluation.spec import EvalSpec, eval_spec
 from ..io.config import design_from_dict
 from ..io.keypath import set_key
 from ..solve import point_solver
@@ -86,25 +88,32 @@ def tabulate_and_evaluate(design: Design, cache_dir: str | Path | None) -> tuple
         return evaluate(design, table), cached
 
 
-def evaluate_point(raw: dict, params: dict[str, Any], cache_dir: str | Path | None = None) -> PointResult:
+def evaluate_point(raw: dict, params: dict[str, Any], cache_dir: str | Path | None = None,
+                   scored: bool = False) -> PointResult:
     """Build, tabulate (or reuse a cached table), evaluate and score one design.
 
     `raw` is the base config; `params` maps key paths to this point's values.
     Tables are cached under ``cache_dir/tables/<magnetics hash>/``, so points
     that share geometry, coils, materials and current grid are solved once.
+    `scored` computes only what the score reads (`evaluation.scoring`): the
+    requirements' states and steps on the table nodes they read, no system
+    figures. The score is the full evaluation's to the solver's tolerance; the
+    figures are those of the requirements only.
     """
     design = build_point(raw, params)
     if isinstance(design, str):
         return PointResult(params=params, error=design)
     try:
         with single_threaded():
-            table, cached = cached_table(design, cache_dir, lambda: build_table(design, point_solver(design)))
+            spec, axes, key = _scored_grid(design) if scored else (None, None, None)
+            table, cached = cached_table(design, cache_dir, lambda: build_table(design, point_solver(design), axes),
+                                         key)
     except MrvalveError as exc:
         return PointResult(params=params, error=str(exc), magnetics_hash=design.magnetics_hash)
     try:
         with single_threaded():
-            evaluation = evaluate(design, table)
-            figures = {**figure_columns(evaluation), **system_columns(design, table)}
+            evaluation = evaluate(design, table, spec)
+            figures = {**figure_columns(evaluation), **({} if scored else system_columns(design, table))}
     except MrvalveError as exc:
         return PointResult(params=params, error=str(exc), magnetics_hash=design.magnetics_hash,
                            table_cached=cached, table_built=not cached)
@@ -117,6 +126,15 @@ def evaluate_point(raw: dict, params: dict[str, Any], cache_dir: str | Path | No
         table_cached=cached,
         table_built=not cached,
     )
+
+
+def _scored_grid(design: Design) -> tuple[EvalSpec, tuple[np.ndarray, ...], str]:
+    """(the spec of what the score reads, the sub-grid of table currents it reads (A), that table's cache key)."""
+    spec = scored_spec(eval_spec(design))
+    coils = design.geometry.coils
+    steady = {c.name: c.supply_voltage / (c.resistance + c.source_resistance) for c in coils if c.supply_voltage}
+    axes = scored_axes(spec, tuple(c.name for c in coils), current_axes(design), steady)
+    return spec, axes, config_hash({"magnetics": design.magnetics_hash, "axes": [a.tolist() for a in axes]})
 
 
 def build_point(raw: dict, params: dict[str, Any]) -> Design | str:

@@ -336,7 +336,7 @@ def test_every_evaluation_runs_blas_on_one_thread(tmp_path, monkeypatch):
         raise MrvalveError("stop here")
 
     monkeypatch.setattr(point, "evaluate", spy)
-    monkeypatch.setattr(point, "cached_table", lambda design, cache, build: (None, False))
+    monkeypatch.setattr(point, "cached_table", lambda design, cache, build, key=None: (None, False))
     result = point.evaluate_point(base_raw(), {})
     assert result.error == "stop here"
     assert seen == [{1}]

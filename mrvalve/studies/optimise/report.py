@@ -82,8 +82,20 @@ def summary_text(result: OptimisationResult) -> str:
     lines.append("")
     lines.append(f"{result.n_evaluations} evaluations in {result.wall_time:.1f} s; best score within "
                  f"{CONVERGED_WITHIN:g} of its final value after {result.converged_at or '–'}")
+    if result.scored:
+        lines.append(scoring_line(result))
     lines += [f"  {name}: {path}" for name, path in result.files.items()]
     return "\n".join(lines)
+
+
+def scoring_line(result: OptimisationResult) -> str:
+    """How the designs were scored, and how the best one's score held up in its full evaluation."""
+    text = ("designs scored on what their requirements read (their states, steps and table nodes); history.csv "
+            "holds those figures")
+    if result.confirmed_score is None or not math.isfinite(result.best.score):
+        return text
+    return (f"{text}; the best design's full evaluation scores {result.confirmed_score:+.6f} "
+            f"({result.confirmed_score - result.best.score:+.1e} from the search's)")
 
 
 def objective_lines(result: OptimisationResult) -> list[str]:
@@ -133,6 +145,8 @@ def report_data(result: OptimisationResult, study: Study) -> dict[str, Any]:
         "objectives": [{"column": o.column, "sense": o.sense} for o in study.spec.objectives],
         "best": {"params": result.best_params, "score": _finite(result.best.score), "error": result.best.error,
                  "figures": {k: _finite(v) for k, v in result.best.figures.items()}},
+        "scored": result.scored,
+        "confirmed_score": _finite(result.confirmed_score),
         "binding": result.binding,
         "binding_margin": _finite(result.binding_margin),
         "requirements": [{k: (_finite(v) if isinstance(v, float) else v) for k, v in r.items()}
@@ -153,6 +167,7 @@ def report_markdown(result: OptimisationResult, study: Study) -> str:
         f"{CONVERGED_WITHIN:g} of its final value after {result.converged_at or '–'}; first feasible design at "
         f"{result.first_feasible_at or '–'}",
         f"- objectives: {', '.join(f'{o.column} ({o.sense})' for o in study.spec.objectives)}",
+        *([f"- {scoring_line(result)}"] if result.scored else []),
         "", f"**{verdict(result)}**", "",
     ]
     lines += [f"- {line}" for line in objective_lines(result)] + ([""] if objective_lines(result) else [])

@@ -55,6 +55,8 @@ class OptimisationResult:
     first_feasible_at: int | None
     out_dir: str
     files: dict[str, str] = field(default_factory=dict)  # name → path of each file written
+    scored: bool = False  # designs were evaluated on what the score reads (`point.evaluate_point`)
+    confirmed_score: float | None = None  # the best design's score from its full evaluation (whole table grid)
 
 
 def with_constraints(result: PointResult, constraints: Sequence[Constraint]) -> PointResult:

@@ -63,10 +63,19 @@ INFEASIBLE = 1e6  # offset that ranks infeasible designs behind feasible ones fo
 
 
 # -- one design ----------------------------------------------------------------------------------
-def evaluate_design(job: tuple[dict, dict[str, Any], str | None, tuple[Constraint, ...]]) -> PointResult:
-    """Evaluate one design (picklable unit of work): (base config, parameters, table cache folder, constraints)."""
-    raw, params, cache_dir, constraints = job
-    return with_constraints(evaluate_point(design_config(raw, params), params, cache_dir), constraints)
+def evaluate_design(job: tuple[dict, dict[str, Any], str | None, tuple[Constraint, ...], bool]) -> PointResult:
+    """Evaluate one design (picklable unit of work): (base config, parameters, table cache folder, constraints,
+    whether only the score is needed)."""
+    raw, params, cache_dir, constraints, scored = job
+    return with_constraints(evaluate_point(design_config(raw, params), params, cache_dir, scored), constraints)
+
+
+def score_only(spec: OptimiseSpec) -> bool:
+    """Whether the search reads nothing but each design's score: one objective, the score, and no constraints.
+
+    Then designs are evaluated on what their requirements read (`point.evaluate_point`'s `scored`).
+    """
+    return [o.column for o in spec.objectives] == ["score"] and not spec.constraints
 
 
 class _Runner:
@@ -90,7 +99,8 @@ class _Runner:
         params = [self.study.params(x) for x in np.atleast_2d(population)]
         keys = [json.dumps(p, sort_keys=True, default=str) for p in params]
         unique = list(dict.fromkeys(keys))
-        items = [(self.study.raw, params[keys.index(k)], self.study.cache_dir, self.study.spec.constraints)
+        scored = score_only(self.study.spec)
+        items = [(self.study.raw, params[keys.index(k)], self.study.cache_dir, self.study.spec.constraints, scored)
                  for k in unique]
         done_by_key: dict[str, PointResult] = {}
         for done, (index, result) in enumerate(parallel_map(evaluate_design, items, self.jobs, self.cluster), 1):
@@ -313,7 +323,7 @@ def _result(study: Study, runner: _Runner, method: str, seed: int, budget: int, 
             out: Path) -> OptimisationResult:
     pareto = pareto_set(runner.results, study.spec.objectives) if study.spec.multi else ()
     best = runner.results[_best_index(runner, study.spec, pareto)]
-    requirements = best_requirements(study, best)
+    requirements, confirmed = best_requirements(study, best)
     binding = min(requirements, key=lambda r: r["margin"]) if requirements else None
     history = best_so_far(runner.results)
     return OptimisationResult(
@@ -325,14 +335,16 @@ def _result(study: Study, runner: _Runner, method: str, seed: int, budget: int, 
         objectives=study.spec.objectives, pareto=pareto,
         n_evaluations=len(runner.results), wall_time=wall, converged_at=converged(history),
         first_feasible_at=next((k for k, r in enumerate(runner.results, 1) if r.feasible), None),
-        out_dir=str(out),
+        out_dir=str(out), scored=score_only(study.spec), confirmed_score=confirmed,
     )
 
 
-def best_requirements(study: Study, best: PointResult) -> list[dict[str, Any]]:
-    """The requirements table of a design (kind, key, description, value, bound, unit, margin, passed)."""
+def best_requirements(study: Study, best: PointResult) -> tuple[list[dict[str, Any]], float | None]:
+    """(the requirements table of a design: kind, key, description, value, bound, unit, margin, passed; its score)
+    from a full evaluation on the design's whole table grid."""
     if best.error is not None:
-        return []
+        return [], None
     design = design_from_dict(best_config(study, best.params), source=study.source)
     evaluation, _ = tabulate_and_evaluate(design, study.cache_dir)
-    return [r.row() for r in evaluation.requirements] + constraint_rows(best, study.spec.constraints)
+    rows = [r.row() for r in evaluation.requirements] + constraint_rows(best, study.spec.constraints)
+    return rows, min((float(r["margin"]) for r in rows), default=0.0)
