@@ -230,6 +230,9 @@ def optimise(
     cluster: Annotated[str | None, _CLUSTER] = None,
     out: Annotated[Path | None, typer.Option(metavar="FOLDER", help="output folder (default "
                                                                     "results/optimise/<name>_<N>coil)")] = None,
+    all_figures: Annotated[bool, typer.Option("--all-figures", help="evaluate every figure of every design "
+                                              "(history.csv); by default a search on the score computes only "
+                                              "what the requirements read")] = False,
 ) -> None:
     """Search the design variables for N coils under the config's requirements; write the best config."""
     from .io.files import folder_lock
@@ -241,7 +244,7 @@ def optimise(
         writable_folder(folder, "--out")
         with _progress("evaluations") as advance:
             result = run_optimisation(config, coils, folder, budget=budget, seed=seed, jobs=jobs, cluster=cluster,
-                                      progress=advance)
+                                      progress=advance, all_figures=all_figures)
         with folder_lock(folder, config):
             result = write_optimisation_figures(result, folder)
     typer.echo(summary_text(result))

@@ -104,3 +104,23 @@ def test_a_pressure_requirement_on_the_other_coil(study):
     for name in ("step_large.pressure_t95_ms", "step_large.pressure_t63_ms", "small.gap_H_kApm"):
         assert fast.figures[name] == pytest.approx(full.figures[name], rel=1e-6), name
     assert "step_large.field_t95_ms" not in fast.figures and "all.gap_H_kApm" not in fast.figures
+
+
+@pytest.mark.slow
+def test_a_scored_search_takes_the_reference_searchs_path(tmp_path):
+    """The same seed gives the same designs and scores (to 1e-6) on the fast and the all-figures path; the best
+    design is then evaluated in full, so its figures are the reference's."""
+    from mrvalve.studies.optimise import run_optimisation
+
+    fast = run_optimisation(CONFIG, 2, tmp_path / "fast", budget=12, seed=3, jobs=1)
+    full = run_optimisation(CONFIG, 2, tmp_path / "full", budget=12, seed=3, jobs=1, all_figures=True)
+    assert fast.scored and not full.scored
+    assert [e.params for e in fast.evaluations] == [e.params for e in full.evaluations]
+    for a, b in zip(fast.evaluations, full.evaluations, strict=True):
+        assert a.score == pytest.approx(b.score, rel=1e-6, abs=1e-7)
+    assert fast.best.score == pytest.approx(full.best.score, abs=1e-12)  # both evaluated in full
+    assert set(fast.best.figures) == set(full.best.figures)
+    assert "step_all.current_t95_ms" in full.evaluations[0].figures
+    assert "step_all.current_t95_ms" not in fast.evaluations[0].figures
+    report = (tmp_path / "fast" / "report.md").read_text(encoding="utf-8")
+    assert "designs scored on what their requirements read" in report

@@ -92,10 +92,10 @@ def scoring_line(result: OptimisationResult) -> str:
     """How the designs were scored, and how the best one's score held up in its full evaluation."""
     text = ("designs scored on what their requirements read (their states, steps and table nodes); history.csv "
             "holds those figures")
-    if result.confirmed_score is None or not math.isfinite(result.best.score):
+    if result.search_score is None or not (math.isfinite(result.best.score) and math.isfinite(result.search_score)):
         return text
-    return (f"{text}; the best design's full evaluation scores {result.confirmed_score:+.6f} "
-            f"({result.confirmed_score - result.best.score:+.1e} from the search's)")
+    return (f"{text}; the best design's full evaluation scores {result.best.score:+.6f} "
+            f"({result.best.score - result.search_score:+.1e} from the search's)")
 
 
 def objective_lines(result: OptimisationResult) -> list[str]:
@@ -146,7 +146,7 @@ def report_data(result: OptimisationResult, study: Study) -> dict[str, Any]:
         "best": {"params": result.best_params, "score": _finite(result.best.score), "error": result.best.error,
                  "figures": {k: _finite(v) for k, v in result.best.figures.items()}},
         "scored": result.scored,
-        "confirmed_score": _finite(result.confirmed_score),
+        "search_score": _finite(result.search_score),
         "binding": result.binding,
         "binding_margin": _finite(result.binding_margin),
         "requirements": [{k: (_finite(v) if isinstance(v, float) else v) for k, v in r.items()}

@@ -40,7 +40,7 @@ class OptimisationResult:
     seed: int
     budget: int
     best_params: dict[str, Any]
-    best: PointResult
+    best: PointResult  # with every figure (a scored search's best is evaluated in full again)
     feasible: bool
     binding: str | None  # the requirement with the smallest margin at the best design
     binding_margin: float | None
@@ -55,8 +55,8 @@ class OptimisationResult:
     first_feasible_at: int | None
     out_dir: str
     files: dict[str, str] = field(default_factory=dict)  # name → path of each file written
-    scored: bool = False  # designs were evaluated on what the score reads (`point.evaluate_point`)
-    confirmed_score: float | None = None  # the best design's score from its full evaluation (whole table grid)
+    scored: bool = False  # the search evaluated designs on what the score reads (`point.evaluate_point`)
+    search_score: float | None = None  # the best design's score as the search saw it (= best.score unless scored)
 
 
 def with_constraints(result: PointResult, constraints: Sequence[Constraint]) -> PointResult:

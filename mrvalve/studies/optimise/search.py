@@ -81,8 +81,9 @@ def score_only(spec: OptimiseSpec) -> bool:
 class _Runner:
     """Evaluates populations through `parallel_map` and records every evaluation, in population order."""
 
-    def __init__(self, study: Study, jobs: int, cluster: str | None, progress: Progress | None, planned: int):
-        self.study, self.jobs, self.cluster = study, jobs, cluster
+    def __init__(self, study: Study, jobs: int, cluster: str | None, progress: Progress | None, scored: bool,
+                 planned: int):
+        self.study, self.jobs, self.cluster, self.scored = study, jobs, cluster, scored
         self.progress, self.planned = progress, planned
         self.results: list[PointResult] = []
         self.batches: list[int] = []
@@ -99,9 +100,8 @@ class _Runner:
         params = [self.study.params(x) for x in np.atleast_2d(population)]
         keys = [json.dumps(p, sort_keys=True, default=str) for p in params]
         unique = list(dict.fromkeys(keys))
-        scored = score_only(self.study.spec)
-        items = [(self.study.raw, params[keys.index(k)], self.study.cache_dir, self.study.spec.constraints, scored)
-                 for k in unique]
+        items = [(self.study.raw, params[keys.index(k)], self.study.cache_dir, self.study.spec.constraints,
+                  self.scored) for k in unique]
         done_by_key: dict[str, PointResult] = {}
         for done, (index, result) in enumerate(parallel_map(evaluate_design, items, self.jobs, self.cluster), 1):
             done_by_key[unique[index]] = result
@@ -286,6 +286,7 @@ def run_optimisation(
     jobs: int = 1,
     cluster: str | None = None,
     progress: Progress | None = None,
+    all_figures: bool = False,
 ) -> OptimisationResult:
     """Optimise the config's ``optimise:`` variables for `coils` independently driven coils.
 
@@ -303,6 +304,9 @@ def run_optimisation(
     - The run writes best.yaml, report.md, report.json and history.csv into
       `out_dir` (`report.write_outputs`). The figures are drawn by the
       caller: `mrvalve.plots.optimise.write_optimisation_figures`.
+    - A search on the score alone (`score_only`) evaluates each design on what its requirements read
+      (`point.evaluate_point`'s `scored`) and confirms the best with a full evaluation; `all_figures`
+      evaluates every figure of every design instead (the reference path, 2–3× slower).
     """
     budget = check_count("--budget", DEFAULT_BUDGET if budget is None else budget)
     check_jobs(jobs)
@@ -311,7 +315,8 @@ def run_optimisation(
     study = load_study(config_path, coils, out / "cache")
     with folder_lock(out, config_path):
         started = time.perf_counter()
-        runner_args = (jobs, cluster, progress)
+        scored = score_only(study.spec) and not all_figures
+        runner_args = (jobs, cluster, progress, scored)
         method = "nsga2" if study.spec.multi else "differential_evolution"
         runner = (_run_nsga if study.spec.multi else _run_de)(study, budget, seed, runner_args)
         runner.finish()
@@ -322,8 +327,10 @@ def run_optimisation(
 def _result(study: Study, runner: _Runner, method: str, seed: int, budget: int, wall: float,
             out: Path) -> OptimisationResult:
     pareto = pareto_set(runner.results, study.spec.objectives) if study.spec.multi else ()
-    best = runner.results[_best_index(runner, study.spec, pareto)]
-    requirements, confirmed = best_requirements(study, best)
+    best = found = runner.results[_best_index(runner, study.spec, pareto)]
+    if runner.scored and best.error is None:  # every figure of the best design, on its whole table grid
+        best = evaluate_design((study.raw, best.params, study.cache_dir, study.spec.constraints, False))
+    requirements = best_requirements(study, best)
     binding = min(requirements, key=lambda r: r["margin"]) if requirements else None
     history = best_so_far(runner.results)
     return OptimisationResult(
@@ -335,16 +342,14 @@ def _result(study: Study, runner: _Runner, method: str, seed: int, budget: int, 
         objectives=study.spec.objectives, pareto=pareto,
         n_evaluations=len(runner.results), wall_time=wall, converged_at=converged(history),
         first_feasible_at=next((k for k, r in enumerate(runner.results, 1) if r.feasible), None),
-        out_dir=str(out), scored=score_only(study.spec), confirmed_score=confirmed,
+        out_dir=str(out), scored=runner.scored, search_score=found.score,
     )
 
 
-def best_requirements(study: Study, best: PointResult) -> tuple[list[dict[str, Any]], float | None]:
-    """(the requirements table of a design: kind, key, description, value, bound, unit, margin, passed; its score)
-    from a full evaluation on the design's whole table grid."""
+def best_requirements(study: Study, best: PointResult) -> list[dict[str, Any]]:
+    """The requirements table of a design (kind, key, description, value, bound, unit, margin, passed)."""
     if best.error is not None:
-        return [], None
+        return []
     design = design_from_dict(best_config(study, best.params), source=study.source)
     evaluation, _ = tabulate_and_evaluate(design, study.cache_dir)
-    rows = [r.row() for r in evaluation.requirements] + constraint_rows(best, study.spec.constraints)
-    return rows, min((float(r["margin"]) for r in rows), default=0.0)
+    return [r.row() for r in evaluation.requirements] + constraint_rows(best, study.spec.constraints)
