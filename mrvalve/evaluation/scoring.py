@@ -16,17 +16,25 @@ requirements name, and those read only some nodes of the lookup table:
 
 `scored_spec` keeps those states, steps and step signals, and `scored_axes`
 picks the sub-grid (a tensor product of node subsets) that holds every node
-they read. A table built on that sub-grid then gives the same score as the
-full table, to the field solver's tolerance: the nodes are the same, only
-their Newton warm starts differ. tests/evaluation/test_scoring.py checks it.
+they read. `scored_parts` splits the work further: one sub-grid per supply
+step and one for the states, since the nodes a step and a state read do not
+make a tensor grid together (the thesis optimisation: the small coil's axis at
+0 A of the large, and the one node of both coils on, 4 nodes where one sub-grid
+needs 6). `merged` joins the parts' evaluations into the design's. Tables built
+on those sub-grids give the same score as the full table, to the field solver's
+tolerance: the nodes are the same, only their Newton warm starts differ.
+tests/studies/test_scoring.py checks it.
 """
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..design import Design
+from .evaluate import Evaluation
+from .requirements import check_requirements, score
 from .spec import EvalSpec
 
 RESPONSE_KINDS = ("response_t95", "response_t63")
@@ -72,6 +80,34 @@ def scored_axes(spec: EvalSpec, coil_names: tuple[str, ...], axes: tuple[np.ndar
             else:
                 picked[k] |= _nodes_between(axis, 0.0, steady[name])
     return tuple(axis[sorted(nodes)] if nodes else axis[:1] for axis, nodes in zip(axes, picked, strict=True))
+
+
+@dataclass(frozen=True)
+class Part:
+    """A share of a scored evaluation: the states or the one step of `spec`, on the table sub-grid `axes` (A)."""
+
+    spec: EvalSpec
+    axes: tuple[np.ndarray, ...]
+
+
+def scored_parts(spec: EvalSpec, coil_names: tuple[str, ...], axes: tuple[np.ndarray, ...],
+                 steady: dict[str, float]) -> tuple[Part, ...]:
+    """One `Part` per supply step of the `scored_spec` `spec`, then one for its states (when it has any).
+
+    A part's spec has no requirements: `merged` checks them on the joined states and steps.
+    """
+    steps = [replace(spec, states=(), steps=(step,), requirements=()) for step in spec.steps or ()]
+    states = [replace(spec, steps=(), requirements=())] if spec.states else []
+    return tuple(Part(s, scored_axes(s, coil_names, axes, steady)) for s in steps + states)
+
+
+def merged(design: Design, spec: EvalSpec, parts: list[Evaluation]) -> Evaluation:
+    """The evaluation of `design` under `spec` from its parts' evaluations (`scored_parts`, in that order)."""
+    states = tuple(s for part in parts for s in part.states)
+    steps = tuple(s for part in parts for s in part.steps)
+    results = check_requirements(design, spec, states, steps)
+    return Evaluation(valve=design.name, annulus=parts[0].annulus, states=states, steps=steps, requirements=results,
+                      feasible=all(r.passed for r in results), score=score(results))
 
 
 def _add_point(picked: list[set[int]], axes: tuple[np.ndarray, ...], currents) -> None:

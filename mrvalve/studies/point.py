@@ -33,7 +33,7 @@ from ..design import Design, config_hash
 from ..errors import ConfigError, MrvalveError
 from ..evaluation.evaluate import Evaluation, evaluate
 from ..evaluation.figures import figure_columns
-from ..evaluation.scoring import scored_axes, scored_spec
+from ..evaluation.scoring import merged, scored_parts, scored_spec
 from ..evaluation.spec import EvalSpec, eval_spec
 from ..io.config import design_from_dict
 from ..io.keypath import set_key
@@ -44,6 +44,7 @@ from ..system.spec import system_spec
 from ..tables.build import build_table
 from ..tables.grid import current_axes
 from ..tables.store import cached_table
+from ..tables.table import Table
 
 POINT_SOURCE = "<sweep point>"
 
@@ -105,15 +106,15 @@ def evaluate_point(raw: dict, params: dict[str, Any], cache_dir: str | Path | No
         return PointResult(params=params, error=design)
     try:
         with single_threaded():
-            spec, axes, key = _scored_grid(design) if scored else (None, None, None)
-            table, cached = cached_table(design, cache_dir, lambda: build_table(design, point_solver(design), axes),
-                                         key)
+            parts = _scored_parts(design) if scored else [(None, None)]
+            tables = _part_tables(design, cache_dir, parts)
     except MrvalveError as exc:
         return PointResult(params=params, error=str(exc), magnetics_hash=design.magnetics_hash)
+    cached = all(c for _, c in tables)
     try:
         with single_threaded():
-            evaluation = evaluate(design, table, spec)
-            figures = {**figure_columns(evaluation), **({} if scored else system_columns(design, table))}
+            evaluation = _evaluation(design, parts, [table for table, _ in tables])
+            figures = {**figure_columns(evaluation), **({} if scored else system_columns(design, tables[0][0]))}
     except MrvalveError as exc:
         return PointResult(params=params, error=str(exc), magnetics_hash=design.magnetics_hash,
                            table_cached=cached, table_built=not cached)
@@ -128,13 +129,43 @@ def evaluate_point(raw: dict, params: dict[str, Any], cache_dir: str | Path | No
     )
 
 
-def _scored_grid(design: Design) -> tuple[EvalSpec, tuple[np.ndarray, ...], str]:
-    """(the spec of what the score reads, the sub-grid of table currents it reads (A), that table's cache key)."""
-    spec = scored_spec(eval_spec(design))
+def _scored_parts(design: Design) -> list[tuple[EvalSpec, tuple[np.ndarray, ...]]]:
+    """(spec, table sub-grid in A) of each share of what the design's score reads (`scoring.scored_parts`)."""
     coils = design.geometry.coils
     steady = {c.name: c.supply_voltage / (c.resistance + c.source_resistance) for c in coils if c.supply_voltage}
-    axes = scored_axes(spec, tuple(c.name for c in coils), current_axes(design), steady)
-    return spec, axes, config_hash({"magnetics": design.magnetics_hash, "axes": [a.tolist() for a in axes]})
+    parts = scored_parts(scored_spec(eval_spec(design)), tuple(c.name for c in coils), current_axes(design), steady)
+    return [(part.spec, part.axes) for part in parts]
+
+
+def _evaluation(design: Design, parts: list, tables: list[Table]):
+    """The design's evaluation: on its one whole table, or merged from its scored parts' tables."""
+    if parts[0][0] is None:
+        return evaluate(design, tables[0])
+    return merged(design, scored_spec(eval_spec(design)),
+                  [evaluate(design, table, spec) for (spec, _), table in zip(parts, tables, strict=True)])
+
+
+def _part_tables(design: Design, cache_dir: str | Path | None,
+                 parts: list[tuple[EvalSpec | None, tuple[np.ndarray, ...] | None]]) -> list[tuple[Table, bool]]:
+    """(table, whether it came from the cache) on each part's sub-grid (None: the config's whole grid).
+
+    One discretisation serves every part, and each part's first solve warm-starts from the previous part's
+    last solution. A sub-grid's table is cached under its own key (magnetics hash and currents).
+    """
+    solve = point_solver(design)
+    last: list = [None]
+
+    def warm(currents, previous):
+        solution = solve(currents, previous if previous is not None else last[0])
+        last[0] = solution
+        return solution
+
+    out = []
+    for _, axes in parts:
+        key = None if axes is None else config_hash({"magnetics": design.magnetics_hash,
+                                                     "axes": [a.tolist() for a in axes]})
+        out.append(cached_table(design, cache_dir, lambda axes=axes: build_table(design, warm, axes), key))
+    return out
 
 
 def build_point(raw: dict, params: dict[str, Any]) -> Design | str:

@@ -20,7 +20,7 @@ from mrvalve.evaluation.spec import CoilState, Requirement, eval_spec
 from mrvalve.io.config import design_from_dict
 from mrvalve.studies.optimise.search import score_only
 from mrvalve.studies.optimise.study import design_config, load_study
-from mrvalve.studies.point import _scored_grid, evaluate_point
+from mrvalve.studies.point import _scored_parts, evaluate_point
 from mrvalve.tables.grid import current_axes
 
 CONFIG = Path(__file__).parents[2] / "configs" / "optimise" / "dual_coil_thesis.yaml"
@@ -45,13 +45,14 @@ def test_the_thesis_search_reads_only_the_score(study):
 
 def test_the_spec_keeps_what_the_requirements_name(study):
     design = design_from_dict(design_config(study.raw, DESIGNS[0]), source="<test>")
-    spec, axes, _ = _scored_grid(design)
-    assert [s.name for s in spec.states] == ["all"]  # gap field and power of all coils on
-    assert spec.steps == ("small",) and spec.signals == ("current",)
-    assert [len(a) for a in current_axes(design)] == [4, 4]
-    # the small coil from 0 A to its current, the large at 0 A and at its current (state all): 3 × 2 nodes
-    assert [len(a) for a in axes] == [3, 2]
-    assert axes[0][0] == 0.0 and axes[1][0] == 0.0
+    (step, step_axes), (states, state_axes) = _scored_parts(design)
+    assert step.steps == ("small",) and step.signals == ("current",) and not step.states
+    assert [s.name for s in states.states] == ["all"] and not states.steps  # gap field and power, all coils on
+    whole = current_axes(design)
+    assert [len(a) for a in whole] == [4, 4]
+    # the small coil from 0 A to its current with the large at 0 A; the one node of both on: 4 of 16 nodes
+    assert [a.tolist() for a in step_axes] == [whole[0][1:].tolist(), [0.0]]
+    assert [a.tolist() for a in state_axes] == [[whole[0][-1]], [whole[1][-1]]]
 
 
 def test_node_picking(study):
