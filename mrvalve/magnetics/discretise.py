@@ -39,6 +39,9 @@ class CellSystem:
     entry_keep: np.ndarray  # (nc*16,) bool: entries with both nodes free
     entry_slot: np.ndarray  # (kept,) position of each kept entry in the CSR data
     pattern: sp.csr_matrix  # CSR structure of the free-node system (data = 0)
+    band_order: np.ndarray | None  # free-node order of a narrower band than the natural one (None: natural)
+    entry_map: sp.csr_matrix  # (nnz, nc*16): pattern data = entry_map @ flattened cell blocks
+    permeance_map: sp.csr_matrix  # (nnz, nc): pattern data of Σ_c x_c·G_c = permeance_map @ x
 
 
 def _weighted_mass_s(s0: np.ndarray, s1: np.ndarray) -> np.ndarray:
@@ -112,7 +115,25 @@ def cell_system(grid: Grid) -> CellSystem:
         shape=(len(free), len(free)),
     )
     pattern.sort_indices()
-    return CellSystem(grid, nodes, G, volume, load, free, keep, slot, pattern)
+    kept = np.flatnonzero(keep)
+    entry_map = sp.csr_matrix((np.ones(len(kept)), (slot, kept)), shape=(len(uniq), keep.size))
+    entry_map.sort_indices()
+    permeance_map = sp.csr_matrix((G.reshape(-1)[kept], (slot, kept // 16)), shape=(len(uniq), len(volume)))
+    permeance_map.sort_indices()
+    return CellSystem(grid, nodes, G, volume, load, free, keep, slot, pattern, _band_order(nz - 2, nr - 2),
+                      entry_map, permeance_map)
+
+
+def _band_order(rows: int, columns: int) -> np.ndarray | None:
+    """Free-node order for a narrow band, free nodes being numbered row by row (`columns` a row).
+
+    The half-bandwidth is a row's length + 1 in that natural order; numbering
+    column by column instead pays (a permutation per solve) only on a grid
+    clearly longer than wide.
+    """
+    if columns <= 1.25 * rows:
+        return None
+    return np.arange(rows * columns).reshape(rows, columns).T.ravel()
 
 
 def assemble(system: CellSystem, cell_values: np.ndarray) -> sp.csr_matrix:

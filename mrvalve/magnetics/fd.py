@@ -23,10 +23,12 @@ from .newton import (
     MaterialCells,
     NewtonSettings,
     flux_linkages,
-    incremental_inductance,
+    inductance_and_slopes,
     solve_newton,
 )
 from .solution import FieldMap, FieldSolution, SolverInfo
+
+MAX_STEP_RATIO = 2.0  # longest step ahead, relative to the step behind, that a curvature prediction spans
 
 
 @dataclass(frozen=True)
@@ -39,10 +41,42 @@ class FdSettings:
 
 @dataclass(frozen=True)
 class WarmStart:
-    """What a neighbouring solve hands on: its ψ and its Jacobian's factorisation."""
+    """What a neighbouring solve hands on: its ψ, ∂ψ/∂I and its Jacobian's factorisation.
+
+    `currents` (A) are the solve's own; `slopes` (n_free, n_coils) is
+    ∂ψ/∂I_k = J⁻¹·f_k (Wb per A) at its solution; `origin` is the
+    (currents, ψ) of the solve it started from, if any.
+    """
 
     psi_free: np.ndarray
     preconditioner: object
+    currents: np.ndarray | None = None
+    slopes: np.ndarray | None = None
+    origin: tuple[np.ndarray, np.ndarray] | None = None
+
+    def predict(self, currents: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Start ψ candidates for a solve at `currents` (A), the likeliest first.
+
+        The Taylor step ψ + (∂ψ/∂I)·ΔI; when the origin lies on the line of ΔI
+        (a straight run of table points), plus the curvature that the origin's ψ
+        shows along that line, scaled by the square of the step ratio. Off a
+        straight run (a turn of the table's path) this solve's own ψ too, as a
+        long Taylor step through saturation can land further away.
+        """
+        if self.currents is None or self.slopes is None:
+            return (self.psi_free,)
+        ahead = currents - self.currents
+        guess = self.psi_free + self.slopes @ ahead
+        if self.origin is None:
+            return guess, self.psi_free
+        before, psi_before = self.origin
+        back = before - self.currents
+        length = float(np.dot(back, back))
+        t = float(np.dot(back, ahead)) / length if length > 0.0 else 0.0
+        if t == 0.0 or abs(t) > MAX_STEP_RATIO or np.linalg.norm(ahead - t * back) > 1e-9 * np.linalg.norm(ahead):
+            return guess, self.psi_free
+        curvature = psi_before - self.psi_free - self.slopes @ back  # ½·ψ''[back, back]
+        return (guess + t * t * curvature,)
 
 
 @dataclass(frozen=True)
@@ -61,17 +95,18 @@ class FdModel:
         """Solve at coil currents (A, in the geometry's coil order).
 
         `start`, a solution of this model at nearby currents, warm-starts the
-        Newton iteration from its ψ and reuses its factorisation.
+        Newton iteration from the ψ it predicts here (`WarmStart.predict`) and
+        reuses its factorisation as the preconditioner.
         """
         t0 = time.perf_counter()
         currents = np.asarray(currents, dtype=float)
         load = sum((i * f for i, f in zip(currents, self.coil_loads, strict=True)),
                    np.zeros(len(self.system.free)))
         warm = start.state if start is not None and isinstance(start.state, WarmStart) else None
+        starts = (None,) if warm is None else warm.predict(currents)
         result = solve_newton(
-            self.system, self.cells, load, self.settings.newton,
-            start=None if warm is None else warm.psi_free,
-            preconditioner=None if warm is None else warm.preconditioner,
+            self.system, self.cells, load, self.settings.newton, start=starts[0],
+            preconditioner=None if warm is None else warm.preconditioner, alternatives=starts[1:],
         )
         if not result.converged:
             raise MrvalveError(
@@ -79,7 +114,9 @@ class FdModel:
                 f"(relative residual {result.residual:.2e}); raise solver.max_iterations"
             )
         lam = flux_linkages(self.coil_loads, result.psi_free)
-        ld = incremental_inductance(self.coil_loads, result.tangent)
+        if not result.tangent.fresh:  # the converged Jacobian's factor: exact inductances and slopes,
+            result.tangent.refactorise()  # and the next point's preconditioner
+        ld, slopes = inductance_and_slopes(self.coil_loads, result.tangent)
         psi = expand(self.system, result.psi_free).reshape(self.grid.shape)
         nz, nr = self.grid.shape
         mat_cells = self.cells.index.reshape(nz - 1, nr - 1)
@@ -107,7 +144,8 @@ class FdModel:
             saturation=self._saturation(result.b2),
             solver=info,
             field=FieldMap(self.grid.r, self.grid.z, psi, np.sqrt(np.maximum(result.b2, 0.0)).reshape(nz - 1, nr - 1)),
-            state=WarmStart(result.psi_free, result.tangent.lu),
+            state=WarmStart(result.psi_free, result.tangent.lu, currents, slopes,
+                            None if warm is None or warm.currents is None else (warm.currents, warm.psi_free)),
         )
 
     def _saturation(self, b2: np.ndarray):

@@ -8,6 +8,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import asdict
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from ..design import Design
 from ..magnetics.solution import FieldSolution
@@ -52,17 +53,20 @@ def build_table(
     profiles: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     previous = None
     order = serpentine(shape)
-    for done, idx in enumerate(order, start=1):
-        currents = [float(axes[k][i]) for k, i in enumerate(idx)]
-        sol = solve(currents, previous if warm else None)
-        for name, value in _point_quantities(sol, coils).items():
-            quantities.setdefault(name, np.zeros(shape))[idx] = value
-        for p in sol.probes:
-            z, h = profiles.setdefault(p.name, (p.z, np.zeros(shape + (len(p.z),))))
-            h[idx] = p.h
-        previous = sol
-        if progress:
-            progress(done, len(order))
+    # BLAS on one thread: the fd backend's banded solves are small, and threads that
+    # wait for a busy core cost them many times their work (and the bits stay the same anywhere)
+    with threadpool_limits(limits=1, user_api="blas"):
+        for done, idx in enumerate(order, start=1):
+            currents = [float(axes[k][i]) for k, i in enumerate(idx)]
+            sol = solve(currents, previous if warm else None)
+            for name, value in _point_quantities(sol, coils).items():
+                quantities.setdefault(name, np.zeros(shape))[idx] = value
+            for p in sol.probes:
+                z, h = profiles.setdefault(p.name, (p.z, np.zeros(shape + (len(p.z),))))
+                h[idx] = p.h
+            previous = sol
+            if progress:
+                progress(done, len(order))
     meta = _meta(design, backend)
     return Table(names, tuple(np.asarray(a, dtype=float) for a in axes),
                  {c.name: c.resistance for c in coils}, quantities, profiles, meta)
