@@ -11,7 +11,7 @@ import numpy as np
 
 from ..design import Design
 from ..geometry.model import fluid_band
-from ..hydraulics.annulus import Annulus, PressureDrop, pressure_drop
+from ..hydraulics.annulus import Annulus, PressureDrop, field_drops, pressure_drop
 from ..hydraulics.dynamics import pressure_build_up
 from ..magnetics.solution import ProbeResult
 from ..magnetics.transient import GapPressure
@@ -96,8 +96,12 @@ def field_dp_along(table: Table, resp: StepResponse, spec: EvalSpec, annulus: An
 
 
 def profile_field_dp(spec: EvalSpec, annulus: Annulus, flow: float, z, profiles) -> np.ndarray:
-    """Quasi-static field-induced ΔP (Pa) at `flow` (m³/s) of each |H| profile (rows of `profiles`, A/m, on z m)."""
-    return np.array([pressure_drop_for(spec, annulus, flow, z, h).field[0] for h in profiles])
+    """Quasi-static field-induced ΔP (Pa) at `flow` (m³/s) of each |H| profile (rows of `profiles`, A/m, on z m):
+    `pressure_drop_for`'s field part, all profiles in one pass."""
+    fluid, hyd = spec.fluid, spec.hydraulics
+    return field_drops(hyd.model, flow, annulus, z, profiles, fluid.yield_stress, fluid.viscosity_law, c=hyd.c,
+                       field_loss_flow=hyd.field_loss_flow, field_loss_form=hyd.field_loss_form,
+                       field_loss_exponent=hyd.field_loss_exponent)
 
 
 def supply_step(design: Design, table: Table, voltages: dict[str, float],

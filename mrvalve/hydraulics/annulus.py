@@ -443,25 +443,17 @@ def pressure_drop(
     g, L = annulus.gap, annulus.length
     rate = wall_shear_rate(flows, annulus)
 
-    if model == "bingham" and isinstance(viscosity, Viscosity) and viscosity.is_plastic_law:
-        eta_q = viscosity(rate)  # η at each flow's wall shear rate; Q·η → 0 at Q = 0 even where η(0) = ∞
-        eta_q = np.where(np.isfinite(eta_q), eta_q, 1.0)
+    if model == "bingham" and _plastic_law(viscosity):
         viscous = 2.0 * L / g * viscosity.stress(rate)
-        field = _bingham_field(flows, tau, wts, annulus, eta_q, "yang" if c is None else c)
     elif model == "bingham":
-        eta = _plastic_viscosity(viscosity)
-        viscous = viscous_drop(flows, annulus, eta)
-        field = _bingham_field(flows, tau, wts, annulus, eta, "yang" if c is None else c)
+        viscous = viscous_drop(flows, annulus, _plastic_viscosity(viscosity))
     elif model == "grobler":
         law = viscosity if isinstance(viscosity, Viscosity) else grobler.viscosity
-        c_value = grobler.c if c is None else _fixed_c(c)
         viscous = 2.0 * L / g * law.stress(rate)  # = 12 η(γ̇) Q L/(g³w)
-        field = c_value / g * float(np.dot(wts, tau)) * grobler.yield_factor(rate)
     else:
         law = viscosity if isinstance(viscosity, Viscosity) else THESIS_VISCOSITY
-        c_value = THESIS_C if c is None else _fixed_c(c)
         viscous = scale_C * 4.0 * L * law.stress(rate) / annulus.hydraulic_diameter
-        field = np.full(flows.shape, c_value / g * float(np.dot(wts, tau)))
+    field = _field_part(model, flows, rate, tau, wts, annulus, viscosity, c, grobler)
 
     viscous = viscous + minor_loss(flows, annulus, minor_k, density)
     if field_loss_flow:
@@ -494,6 +486,79 @@ def field_loss_factor(q: ArrayLike, flow: float, form: str = "rational", exponen
     return 1.0 / (1.0 + (ratio if m == 1.0 else ratio**m))
 
 
+def field_drops(
+    model: str,
+    q: float,
+    annulus: Annulus,
+    z: ArrayLike,
+    profiles: ArrayLike,
+    yield_stress: YieldStress,
+    viscosity: float | Viscosity | None = None,
+    *,
+    c: float | str | None = None,
+    grobler: GroblerConstants = GROBLER,
+    weights: ArrayLike | None = None,
+    field_loss_flow: float | None = None,
+    field_loss_form: str = "rational",
+    field_loss_exponent: float = 1.0,
+) -> np.ndarray:
+    """The field-induced drop (Pa) at one flow ``q`` (m³/s) for each |H| profile, in one pass.
+
+    ``profiles`` (A/m) has one profile per row, sampled at the heights ``z`` (m). Row k
+    gives ``pressure_drop(model, q, annulus, z, profiles[k], …).field[0]`` (to round-off);
+    the other arguments are `pressure_drop`'s. The step responses read the field drop of
+    hundreds of profiles, which one call per profile spent most of its time validating.
+    """
+    if model not in MODELS:
+        raise ValueError(f"model: must be one of {', '.join(MODELS)} (got {model!r})")
+    flows = _flows(np.atleast_1d(q))
+    rows = np.abs(np.asarray(profiles, dtype=float))
+    if flows.shape != (1,) or rows.ndim != 2 or len(rows) == 0:
+        raise ValueError(f"give one flow and a 2-D array of profiles (got q {flows.shape}, profiles {rows.shape})")
+    if not np.all(np.isfinite(rows)):
+        raise ValueError("profiles: must be finite")
+    _, wts = _profile(z, rows[0], weights, annulus)
+    tau = yield_stress(rows)
+    rate = wall_shear_rate(flows, annulus)
+    if model == "bingham" and c == "exact":  # the exact gradient solves per profile
+        field = np.concatenate([_field_part(model, flows, rate, t, wts, annulus, viscosity, c, grobler) for t in tau])
+    else:
+        field = _field_part(model, flows, rate, tau, wts, annulus, viscosity, c, grobler)
+    if field_loss_flow:
+        field = field * field_loss_factor(flows, field_loss_flow, field_loss_form, field_loss_exponent)
+    return np.asarray(field, dtype=float).reshape(len(rows))
+
+
+def _plastic_law(viscosity: float | Viscosity | None) -> bool:
+    return isinstance(viscosity, Viscosity) and viscosity.is_plastic_law
+
+
+def _field_part(model: str, flows: np.ndarray, rate: np.ndarray, tau: np.ndarray, wts: np.ndarray,
+                annulus: Annulus, viscosity: float | Viscosity | None, c: float | str | None,
+                grobler: GroblerConstants) -> np.ndarray:
+    """The field-induced drop (Pa) of each flow for the yield stresses ``tau`` (Pa) at the heights of ``wts`` (m).
+
+    ``tau`` of shape (n_z,) gives one value per flow; of shape (P, n_z) with one flow, one per profile.
+    ``rate`` is the wall shear rate of each flow (1/s).
+    """
+    if model == "bingham":
+        mode = "yang" if c is None else c
+        if _plastic_law(viscosity):
+            eta_q = viscosity(rate)  # η at each flow's wall shear rate; Q·η → 0 at Q = 0 even where η(0) = ∞
+            return _bingham_field(flows, tau, wts, annulus, np.where(np.isfinite(eta_q), eta_q, 1.0), mode)
+        return _bingham_field(flows, tau, wts, annulus, _plastic_viscosity(viscosity), mode)
+    if model == "grobler":
+        c_value = grobler.c if c is None else _fixed_c(c)
+        return c_value / annulus.gap * (tau @ wts) * grobler.yield_factor(rate)
+    c_value = THESIS_C if c is None else _fixed_c(c)
+    return _spread(c_value / annulus.gap * (tau @ wts), flows)
+
+
+def _spread(value: float | np.ndarray, flows: np.ndarray) -> np.ndarray:
+    """A drop that does not depend on the flow, over the flows (and profiles) it applies to."""
+    return np.array(np.broadcast_to(value, np.broadcast_shapes(flows.shape, np.shape(value))))
+
+
 def _bingham_field(
     flows: np.ndarray, tau: np.ndarray, wts: np.ndarray, annulus: Annulus, eta: float | np.ndarray,
     c: float | str,
@@ -512,7 +577,7 @@ def _bingham_field(
             gradient[idx] = bingham_gradient_exact(flows[idx], tau, g, annulus.width, float(eta_q[idx][0]))
         g_newton = 12.0 * eta_q * flows[..., None] / (annulus.width * g**3)
         return np.asarray(np.sum((gradient - g_newton) * wts, axis=-1))
-    return np.full(flows.shape, _fixed_c(c) / g * float(np.dot(wts, tau)))
+    return _spread(_fixed_c(c) / g * (tau @ wts), flows)
 
 
 def minor_loss(q: ArrayLike, annulus: Annulus, minor_k: float, density: float | None) -> np.ndarray:
@@ -677,6 +742,7 @@ __all__ = [
     "PressureDrop",
     "blocking_pressure",
     "bingham_gradient_exact",
+    "field_drops",
     "field_limit",
     "field_loss_factor",
     "field_saturation_flow",
