@@ -18,11 +18,18 @@ from ..hydraulics.annulus import Annulus, PressureDrop, field_saturation_flow
 from ..magnetics.operating_point import wire_current_doubt
 from ..risetime import LEVELS, first_crossing
 from ..tables.table import Table
+from .eddy_reduced import FitStore
 from .gap import gap_annulus, lagged_field_dp, model_options, pressure_drop_for, step_field_dp, supply_step
 from .requirements import RequirementResult, check_requirements, score
 from .response import StepResponse, along, time_constant
 from .spec import CoilState, EvalSpec, eval_spec
-from .transient import eddy_current_model, transient_step_response
+from .transient import (
+    ReducedSupplyStep,
+    eddy_current_model,
+    reduced_eddy_model,
+    reduced_supply_step,
+    transient_step_response,
+)
 
 
 @dataclass(frozen=True)
@@ -187,10 +194,24 @@ def _drives(design: Design, steps: tuple[str, ...] | None = None) -> list[tuple[
 
 def _transient_steps(design: Design, table: Table, spec: EvalSpec, annulus: Annulus,
                      probe: str) -> tuple[CoilStep, ...]:
-    """Supply steps through the eddy-current solver; idle coils sit behind their flyback diodes."""
-    model = eddy_current_model(design, spec)
+    """Supply steps through the eddy-current solver; idle coils sit behind their flyback diodes.
+
+    With ``response.reduced`` a one-coil step runs through the fitted eddy-current
+    network instead (`transient.reduced_supply_step`; its idle coils stay open),
+    a step of several coils, or one the network does not represent, through the
+    solver still; all of them on ``response.reduced_grid_mm`` when given.
+    """
+    reduced_mode = spec.response.reduced
+    model = reduced_eddy_model(design, spec) if reduced_mode else eddy_current_model(design, spec)
+    store = FitStore() if reduced_mode else None
     out = []
     for name, voltages in _drives(design, spec.steps):
+        reduced = None if store is None else reduced_supply_step(
+            design, table, spec, annulus, probe, model, store, voltages, TRANSIENT_DURATION,
+            pressure="pressure" in spec.signals)
+        if reduced is not None:
+            out.append(_reduced_coil_step(name, voltages, reduced, spec))
+            continue
         tr = model.step(voltages, TRANSIENT_DURATION, flow=spec.hydraulics.response_flow, idle="diode")
         field_dp = lagged_field_dp(spec, annulus, table, probe, spec.hydraulics.response_flow, tr.t, tr.field_dp,
                                    tr.steady_currents)
@@ -203,6 +224,16 @@ def _transient_steps(design: Design, table: Table, spec: EvalSpec, annulus: Annu
         out.append(CoilStep(name, voltages, transient_step_response(tr), tr.gap_h_active, field_dp,
                             tr.l_over_r.get(name, float("nan")), times))
     return tuple(out)
+
+
+def _reduced_coil_step(name: str, voltages: dict[str, float], reduced: ReducedSupplyStep,
+                       spec: EvalSpec) -> CoilStep:
+    """The evaluator's `CoilStep` of a reduced supply step."""
+    times = dict(reduced.times)
+    if reduced.field_dp is not None:
+        times["pressure"] = _pressure_times(reduced.response.t, reduced.field_dp, reduced.steady_field_dp,
+                                            reduced.quasi_static_pressure_times, spec)
+    return CoilStep(name, voltages, reduced.response, reduced.gap_h, reduced.field_dp, reduced.l_over_r, times)
 
 
 def _pressure_times(t: np.ndarray, field_dp: np.ndarray, steady: float, quasi_static: tuple[float, float],

@@ -124,6 +124,8 @@ class Requirement:
 class ResponseSpec:
     model: str = "lumped"  # lumped | transient
     steel_conductivity: float | None = None  # S/m for every steel region (transient), None: the library's
+    reduced: bool = False  # transient: one-coil steps through the fitted eddy-current network (eddy_reduced.py)
+    reduced_grid: float | None = None  # m, h_max of every eddy-current run of a reduced evaluation; None: the design's
 
 
 @dataclass(frozen=True)
@@ -179,9 +181,18 @@ def _eval_spec(design: Design) -> EvalSpec:
 
 
 def _response(sec: Section) -> ResponseSpec:
-    sec.reject_unknown(("model", "steel_conductivity_MS_m"))
-    return ResponseSpec(model=sec.string("model", "lumped", choices=("lumped", "transient")),
-                        steel_conductivity=_optional(sec, "steel_conductivity_MS_m", "MS/m", 1e6))
+    sec.reject_unknown(("model", "steel_conductivity_MS_m", "reduced", "reduced_grid_mm"))
+    reduced = sec.child("reduced").data if sec.has("reduced") else False
+    if not isinstance(reduced, bool):
+        raise sec.error(f"must be true or false (got {reduced!r})", "reduced")
+    model = sec.string("model", "lumped", choices=("lumped", "transient"))
+    if reduced and model != "transient":
+        raise sec.error("applies to model: transient only", "reduced")
+    grid = _optional(sec, "reduced_grid_mm", "mm", 1e-3, positive=True)
+    if grid is not None and not reduced:
+        raise sec.error("applies with reduced: true only", "reduced_grid_mm")
+    return ResponseSpec(model=model, steel_conductivity=_optional(sec, "steel_conductivity_MS_m", "MS/m", 1e6),
+                        reduced=reduced, reduced_grid=grid)
 
 
 def _gap_fluid(design: Design):
