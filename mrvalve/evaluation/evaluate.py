@@ -19,10 +19,19 @@ from ..magnetics.operating_point import wire_current_doubt
 from ..risetime import LEVELS, first_crossing
 from ..tables.table import Table
 from .eddy_reduced import FitStore
-from .gap import gap_annulus, lagged_field_dp, model_options, pressure_drop_for, step_field_dp, supply_step
+from .gap import (
+    gap_annulus,
+    idle_sliced,
+    lagged_field_dp,
+    model_options,
+    pressure_drop_for,
+    step_field_dp,
+    supply_step,
+)
 from .requirements import RequirementResult, check_requirements, score
 from .response import StepResponse, along, time_constant
 from .spec import CoilState, EvalSpec, eval_spec
+from .stepstore import StepStore
 from .transient import (
     ReducedSupplyStep,
     eddy_current_model,
@@ -89,13 +98,15 @@ RESPONSE_MODELS = ("lumped", "transient")
 TRANSIENT_DURATION = 2.0  # s, long enough for the large coil's eddy-current tail
 
 
-def evaluate(design: Design, table: Table, spec: EvalSpec | None = None, response: str | None = None) -> Evaluation:
+def evaluate(design: Design, table: Table, spec: EvalSpec | None = None, response: str | None = None,
+             store: StepStore | None = None) -> Evaluation:
     """Evaluate a design from its lookup table against its configured requirements.
 
     `response` ``lumped`` integrates the coils' λ(i) from the table;
     ``transient`` runs the eddy-current solver (magnetics/transient.py) for
     each supply step instead, so solid-steel eddy currents are in. None takes
-    the config's ``response.model`` (default lumped).
+    the config's ``response.model`` (default lumped). `store` keeps the lumped
+    steps of several coils for the next design with the same table and circuits.
     """
     spec = eval_spec(design) if spec is None else spec
     response = spec.response.model if response is None else response
@@ -106,8 +117,8 @@ def evaluate(design: Design, table: Table, spec: EvalSpec | None = None, respons
     probe = design.geometry.probes[0].name
     states = tuple(_state(design, table, spec, annulus, probe, s) for s in spec.states)
     lumped = response == "lumped"
-    steps = _steps(design, table, spec, annulus, probe) if lumped else _transient_steps(design, table, spec, annulus,
-                                                                                        probe)
+    steps = (_steps(design, table, spec, annulus, probe, store) if lumped
+             else _transient_steps(design, table, spec, annulus, probe))
     results = check_requirements(design, spec, states, steps)
     return Evaluation(
         valve=design.name,
@@ -156,7 +167,8 @@ def _state(design: Design, table: Table, spec: EvalSpec, annulus: Annulus, probe
     )
 
 
-def _steps(design: Design, table: Table, spec: EvalSpec, annulus: Annulus, probe: str) -> tuple[CoilStep, ...]:
+def _steps(design: Design, table: Table, spec: EvalSpec, annulus: Annulus, probe: str,
+           store: StepStore | None = None) -> tuple[CoilStep, ...]:
     """Supply steps on each coil alone and on all together.
 
     A coil that is not switched on stays open-circuit (its driver's switch is
@@ -168,7 +180,7 @@ def _steps(design: Design, table: Table, spec: EvalSpec, annulus: Annulus, probe
     source = {c.name: c.source_resistance for c in coils}
     out = []
     for name, voltages in _drives(design, spec.steps):
-        sub, resp = supply_step(design, table, voltages)
+        sub, resp = _supply_step(design, table, voltages, store)
         gap_h = _active_field(sub, resp, probe) if "field" in spec.signals else None
         field_dp = (step_field_dp(spec, annulus, sub, probe, spec.hydraulics.response_flow, resp)
                     if "pressure" in spec.signals else None)
@@ -182,6 +194,15 @@ def _steps(design: Design, table: Table, spec: EvalSpec, annulus: Annulus, probe
             l_over_r = float("nan")
         out.append(CoilStep(name, voltages, resp, gap_h, field_dp, l_over_r, times))
     return tuple(out)
+
+
+def _supply_step(design: Design, table: Table, voltages: dict[str, float],
+                 store: StepStore | None) -> tuple[Table, StepResponse]:
+    """`gap.supply_step`, through `store` when there is one."""
+    if store is None:
+        return supply_step(design, table, voltages)
+    return (idle_sliced(design, table, voltages),
+            store.response(design, table, voltages, lambda: supply_step(design, table, voltages)[1]))
 
 
 def _drives(design: Design, steps: tuple[str, ...] | None = None) -> list[tuple[str, dict[str, float]]]:

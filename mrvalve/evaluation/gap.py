@@ -115,7 +115,7 @@ def supply_step(design: Design, table: Table, voltages: dict[str, float],
     `step_response` (left None, a heated coil runs until its thermal sag has settled too).
     """
     coils = design.geometry.coils
-    sub = table.slice({c.name: 0.0 for c in coils if c.name not in voltages})
+    sub = idle_sliced(design, table, voltages)
     keep = sub.coil_names
     heated = [c for c in coils if c.name in keep and c.hot_resistance != c.resistance]
     resp = step_response(sub, voltages, resistance={c.name: c.resistance for c in coils if c.name in keep},
@@ -123,6 +123,11 @@ def supply_step(design: Design, table: Table, voltages: dict[str, float],
                          duration=duration, hot_resistance={c.name: c.hot_resistance for c in heated},
                          thermal_time_constant={c.name: c.heating.time_constant for c in heated})
     return sub, resp
+
+
+def idle_sliced(design: Design, table: Table, voltages: dict[str, float]) -> Table:
+    """`table` sliced at 0 A for every coil not in `voltages` (open-circuit, so it carries no current)."""
+    return table.slice({c.name: 0.0 for c in design.geometry.coils if c.name not in voltages})
 
 
 def step_field_dp(spec: EvalSpec, annulus: Annulus, table: Table, probe: str, flow: float,

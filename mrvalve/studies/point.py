@@ -35,6 +35,7 @@ from ..evaluation.evaluate import Evaluation, evaluate
 from ..evaluation.figures import figure_columns
 from ..evaluation.scoring import merged, scored_parts, scored_spec
 from ..evaluation.spec import EvalSpec, eval_spec
+from ..evaluation.stepstore import StepStore
 from ..io.config import design_from_dict
 from ..io.keypath import set_key
 from ..solve import point_solver
@@ -113,7 +114,7 @@ def evaluate_point(raw: dict, params: dict[str, Any], cache_dir: str | Path | No
     cached = all(c for _, c in tables)
     try:
         with single_threaded():
-            evaluation = _evaluation(design, parts, [table for table, _ in tables])
+            evaluation = _evaluation(design, parts, [table for table, _ in tables], cache_dir)
             figures = {**figure_columns(evaluation), **({} if scored else system_columns(design, tables[0][0]))}
     except MrvalveError as exc:
         return PointResult(params=params, error=str(exc), magnetics_hash=design.magnetics_hash,
@@ -137,10 +138,13 @@ def _scored_parts(design: Design) -> list[tuple[EvalSpec, tuple[np.ndarray, ...]
     return [(part.spec, part.axes) for part in parts]
 
 
-def _evaluation(design: Design, parts: list, tables: list[Table]):
-    """The design's evaluation: on its one whole table, or merged from its scored parts' tables."""
+def _evaluation(design: Design, parts: list, tables: list[Table], cache_dir: str | Path | None):
+    """The design's evaluation: on its one whole table, or merged from its scored parts' tables.
+
+    With a cache folder, coupled step responses are kept in its ``steps/`` (`evaluation.stepstore`).
+    """
     if parts[0][0] is None:
-        return evaluate(design, tables[0])
+        return evaluate(design, tables[0], store=None if cache_dir is None else StepStore(Path(cache_dir) / "steps"))
     return merged(design, scored_spec(eval_spec(design)),
                   [evaluate(design, table, spec) for (spec, _), table in zip(parts, tables, strict=True)])
 
