@@ -92,13 +92,22 @@ class Part:
 
 def scored_parts(spec: EvalSpec, coil_names: tuple[str, ...], axes: tuple[np.ndarray, ...],
                  steady: dict[str, float]) -> tuple[Part, ...]:
-    """One `Part` per supply step of the `scored_spec` `spec`, then one for its states (when it has any).
+    """One `Part` per supply step of the `scored_spec` `spec`, then one for its states (when it has any and no
+    step's sub-grid holds their nodes; one coil: its step's axis holds its state).
 
     A part's spec has no requirements: `merged` checks them on the joined states and steps.
     """
     steps = [replace(spec, states=(), steps=(step,), requirements=()) for step in spec.steps or ()]
-    states = [replace(spec, steps=(), requirements=())] if spec.states else []
-    return tuple(Part(s, scored_axes(s, coil_names, axes, steady)) for s in steps + states)
+    parts = [Part(s, scored_axes(s, coil_names, axes, steady)) for s in steps]
+    if not spec.states:
+        return tuple(parts)
+    states = replace(spec, steps=(), requirements=())
+    own = scored_axes(states, coil_names, axes, steady)
+    for k, part in enumerate(parts):  # a step's sub-grid that holds the states' nodes serves them too
+        if all(np.isin(a, b).all() for a, b in zip(own, part.axes, strict=True)):
+            parts[k] = Part(replace(part.spec, states=states.states), part.axes)
+            return tuple(parts)
+    return (*parts, Part(states, own))
 
 
 def merged(design: Design, spec: EvalSpec, parts: list[Evaluation]) -> Evaluation:

@@ -55,6 +55,19 @@ def test_the_spec_keeps_what_the_requirements_name(study):
     assert [a.tolist() for a in state_axes] == [[whole[0][-1]], [whole[1][-1]]]
 
 
+def test_one_coil_reads_its_state_on_its_steps_grid(tmp_path):
+    study = load_study(CONFIG, 1, tmp_path)
+    params = {"geometry.pole_length": 16.4, "geometry.window_depth": 5.7, "coils[0].turns": 77,
+              "coils[0].wire.diameter_mm": 0.315}
+    design = design_from_dict(design_config(study.raw, params), source="<test>")
+    (part, axes), = _scored_parts(design)  # one table: the coil's axis from 0 A holds the state's node
+    assert part.steps == ("small",) and [s.name for s in part.states] == ["small"]
+    assert [len(a) for a in axes] == [4]
+    raw = design_config(study.raw, params)
+    assert evaluate_point(raw, params, scored=True).score == pytest.approx(evaluate_point(raw, params).score,
+                                                                           abs=1e-7)
+
+
 def test_node_picking(study):
     axis = np.array([-1.0, 0.0, 1.0, 2.0])
     base = eval_spec(design_from_dict(design_config(study.raw, DESIGNS[0]), source="<test>"))
