@@ -18,7 +18,7 @@ import shipped
 
 PACKAGE = shipped.ROOT / "mrvalve"
 LAYERS = {
-    "units": 0, "errors": 0, "risetime": 0, "version": 0, "hermite": 0,
+    "units": 0, "errors": 0, "risetime": 0, "version": 0, "hermite": 0, "threads": 0,
     "materials": 1, "coil": 1, "geometry": 1,
     "magnetics": 2,
     "design": 3,

@@ -27,7 +27,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from ..design import Design, config_hash
 from ..errors import ConfigError, MrvalveError
@@ -46,6 +45,7 @@ from ..tables.build import build_table
 from ..tables.grid import current_axes
 from ..tables.store import cached_table
 from ..tables.table import Table
+from ..threads import one_thread
 
 POINT_SOURCE = "<sweep point>"
 
@@ -79,7 +79,7 @@ def with_params(raw: dict, params: dict[str, Any]) -> dict:
 @contextmanager
 def single_threaded() -> Iterator[None]:
     """BLAS and OpenMP on one thread: the same floating-point result in this process and in any worker."""
-    with threadpool_limits(limits=1):
+    with one_thread():
         yield
 
 

@@ -8,10 +8,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import asdict
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from ..design import Design
 from ..magnetics.solution import FieldSolution
+from ..threads import one_thread
 from ..version import __version__
 from .grid import current_axes
 from .table import Table
@@ -55,7 +55,7 @@ def build_table(
     order = serpentine(shape)
     # BLAS on one thread: the fd backend's banded solves are small, and threads that
     # wait for a busy core cost them many times their work (and the bits stay the same anywhere)
-    with threadpool_limits(limits=1, user_api="blas"):
+    with one_thread():
         for done, idx in enumerate(order, start=1):
             currents = [float(axes[k][i]) for k, i in enumerate(idx)]
             sol = solve(currents, previous if warm else None)
