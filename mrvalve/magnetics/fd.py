@@ -16,6 +16,7 @@ import numpy as np
 from ..errors import MrvalveError
 from ..geometry.model import Geometry
 from ..materials import Material
+from ..threads import one_thread
 from .discretise import CellSystem, cell_system, expand, scatter
 from .fields import part_saturation, probe_result
 from .grid import Grid, GridSettings, build_grid
@@ -104,19 +105,21 @@ class FdModel:
                    np.zeros(len(self.system.free)))
         warm = start.state if start is not None and isinstance(start.state, WarmStart) else None
         starts = (None,) if warm is None else warm.predict(currents)
-        result = solve_newton(
-            self.system, self.cells, load, self.settings.newton, start=starts[0],
-            preconditioner=None if warm is None else warm.preconditioner, alternatives=starts[1:],
-        )
+        with one_thread():  # the banded solves are small: BLAS threads waiting for a busy core cost more than they give
+            result = solve_newton(
+                self.system, self.cells, load, self.settings.newton, start=starts[0],
+                preconditioner=None if warm is None else warm.preconditioner, alternatives=starts[1:],
+            )
         if not result.converged:
             raise MrvalveError(
                 f"the nonlinear solve did not converge in {result.iterations} Newton iterations "
                 f"(relative residual {result.residual:.2e}); raise solver.max_iterations"
             )
         lam = flux_linkages(self.coil_loads, result.psi_free)
-        if not result.tangent.fresh:  # the converged Jacobian's factor: exact inductances and slopes,
-            result.tangent.refactorise()  # and the next point's preconditioner
-        ld, slopes = inductance_and_slopes(self.coil_loads, result.tangent)
+        with one_thread():
+            if not result.tangent.fresh:  # the converged Jacobian's factor: exact inductances and slopes,
+                result.tangent.refactorise()  # and the next point's preconditioner
+            ld, slopes = inductance_and_slopes(self.coil_loads, result.tangent)
         psi = expand(self.system, result.psi_free).reshape(self.grid.shape)
         nz, nr = self.grid.shape
         mat_cells = self.cells.index.reshape(nz - 1, nr - 1)
