@@ -135,10 +135,10 @@ def _scored_parts(design: Design) -> list[tuple[EvalSpec, tuple[np.ndarray, ...]
     coils = design.geometry.coils
     steady = {c.name: c.supply_voltage / (c.resistance + c.source_resistance) for c in coils if c.supply_voltage}
     parts = scored_parts(scored_spec(eval_spec(design)), tuple(c.name for c in coils), current_axes(design), steady)
-    return [(part.spec, part.axes) for part in parts]
+    return [(part.spec, part.axes) for part in parts] or [(None, None)]  # no requirement reads the table: one whole
 
 
-def _evaluation(design: Design, parts: list, tables: list[Table], cache_dir: str | Path | None):
+def _evaluation(design: Design, parts: list, tables: list[Table], cache_dir: str | Path | None) -> Evaluation:
     """The design's evaluation: on its one whole table, or merged from its scored parts' tables.
 
     With a cache folder, coupled step responses are kept in its ``steps/`` (`evaluation.stepstore`).

@@ -138,3 +138,12 @@ def test_a_scored_search_takes_the_reference_searchs_path(tmp_path):
     assert "step_all.current_t95_ms" not in fast.evaluations[0].figures
     report = (tmp_path / "fast" / "report.md").read_text(encoding="utf-8")
     assert "designs scored on what their requirements read" in report
+
+
+def test_requirements_that_read_no_table_still_score(study):
+    """Only the envelope: nothing reads the table, so the design is evaluated on its whole grid."""
+    raw = design_config(study.raw, DESIGNS[0])
+    raw["requirements"] = [{"kind": "envelope", "max_radius_mm": 50}]
+    fast = evaluate_point(raw, {}, scored=True)
+    assert fast.error is None
+    assert fast.score == pytest.approx(evaluate_point(raw, {}).score, abs=1e-12)
