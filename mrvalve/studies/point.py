@@ -107,14 +107,15 @@ def evaluate_point(raw: dict, params: dict[str, Any], cache_dir: str | Path | No
         return PointResult(params=params, error=design)
     try:
         with single_threaded():
-            parts = _scored_parts(design) if scored else [(None, None)]
+            spec = scored_spec(eval_spec(design)) if scored else None
+            parts = [(None, None)] if spec is None else _scored_parts(design, spec)
             tables = _part_tables(design, cache_dir, parts)
     except MrvalveError as exc:
         return PointResult(params=params, error=str(exc), magnetics_hash=design.magnetics_hash)
     cached = all(c for _, c in tables)
     try:
         with single_threaded():
-            evaluation = _evaluation(design, parts, [table for table, _ in tables], cache_dir)
+            evaluation = _evaluation(design, spec, parts, [table for table, _ in tables], cache_dir)
             figures = {**figure_columns(evaluation), **({} if scored else system_columns(design, tables[0][0]))}
     except MrvalveError as exc:
         return PointResult(params=params, error=str(exc), magnetics_hash=design.magnetics_hash,
@@ -130,23 +131,24 @@ def evaluate_point(raw: dict, params: dict[str, Any], cache_dir: str | Path | No
     )
 
 
-def _scored_parts(design: Design) -> list[tuple[EvalSpec, tuple[np.ndarray, ...]]]:
+def _scored_parts(design: Design, spec: EvalSpec) -> list[tuple[EvalSpec, tuple[np.ndarray, ...]]]:
     """(spec, table sub-grid in A) of each share of what the design's score reads (`scoring.scored_parts`)."""
     coils = design.geometry.coils
     steady = {c.name: c.supply_voltage / (c.resistance + c.source_resistance) for c in coils if c.supply_voltage}
-    parts = scored_parts(scored_spec(eval_spec(design)), tuple(c.name for c in coils), current_axes(design), steady)
+    parts = scored_parts(spec, tuple(c.name for c in coils), current_axes(design), steady)
     return [(part.spec, part.axes) for part in parts] or [(None, None)]  # no requirement reads the table: one whole
 
 
-def _evaluation(design: Design, parts: list, tables: list[Table], cache_dir: str | Path | None) -> Evaluation:
+def _evaluation(design: Design, spec: EvalSpec | None, parts: list, tables: list[Table],
+                cache_dir: str | Path | None) -> Evaluation:
     """The design's evaluation: on its one whole table, or merged from its scored parts' tables.
 
     With a cache folder, coupled step responses are kept in its ``steps/`` (`evaluation.stepstore`).
     """
     if parts[0][0] is None:
         return evaluate(design, tables[0], store=None if cache_dir is None else StepStore(Path(cache_dir) / "steps"))
-    return merged(design, scored_spec(eval_spec(design)),
-                  [evaluate(design, table, spec) for (spec, _), table in zip(parts, tables, strict=True)])
+    return merged(design, spec,
+                  [evaluate(design, table, part) for (part, _), table in zip(parts, tables, strict=True)])
 
 
 def _part_tables(design: Design, cache_dir: str | Path | None,

@@ -45,7 +45,7 @@ def test_the_thesis_search_reads_only_the_score(study):
 
 def test_the_spec_keeps_what_the_requirements_name(study):
     design = design_from_dict(design_config(study.raw, DESIGNS[0]), source="<test>")
-    (step, step_axes), (states, state_axes) = _scored_parts(design)
+    (step, step_axes), (states, state_axes) = _scored_parts(design, scored_spec(eval_spec(design)))
     assert step.steps == ("small",) and step.signals == ("current",) and not step.states
     assert [s.name for s in states.states] == ["all"] and not states.steps  # gap field and power, all coils on
     whole = current_axes(design)
@@ -60,7 +60,7 @@ def test_one_coil_reads_its_state_on_its_steps_grid(tmp_path):
     params = {"geometry.pole_length": 16.4, "geometry.window_depth": 5.7, "coils[0].turns": 77,
               "coils[0].wire.diameter_mm": 0.315}
     design = design_from_dict(design_config(study.raw, params), source="<test>")
-    (part, axes), = _scored_parts(design)  # one table: the coil's axis from 0 A holds the state's node
+    (part, axes), = _scored_parts(design, scored_spec(eval_spec(design)))  # one table: the axis holds the state
     assert part.steps == ("small",) and [s.name for s in part.states] == ["small"]
     assert [len(a) for a in axes] == [4]
     raw = design_config(study.raw, params)
