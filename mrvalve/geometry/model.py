@@ -2,7 +2,7 @@
 
 A `Geometry` is what every field backend consumes. It is produced from a
 config by a template (`templates.py`) or from explicit regions
-(`explicit.py`), never edited afterwards.
+(`io/config.py`), never edited afterwards.
 """
 
 from __future__ import annotations
@@ -15,15 +15,21 @@ import shapely
 from shapely.geometry import LineString, Polygon
 
 from ..coil import Wire, copper_resistivity
+from .outline import CORNER_TURN
 
 
 @dataclass(frozen=True)
 class Region:
-    """A named area of one material in the r–z half-plane (metres)."""
+    """A named area of one material in the r–z half-plane (metres).
+
+    `arc_vertices` are the polygon's vertices that only trace a circular arc (a polyline's inner
+    vertices, see `outline.py`): no corners of the outline, so grids put no lines through them.
+    """
 
     name: str
     material: str
     polygon: Polygon
+    arc_vertices: frozenset[tuple[float, float]] = frozenset()
 
     @property
     def area(self) -> float:
@@ -34,6 +40,23 @@ class Region:
     def centroid_r(self) -> float:
         """Radius of the area centroid (m); 2π·this is the mean turn length."""
         return float(self.polygon.centroid.x)
+
+    def corners(self) -> np.ndarray:
+        """The outline's vertices (n, 2) that are real corners (m): all of them, but for arc polyline vertices
+        that turn by less than CORNER_TURN. An arc's end points are corners."""
+        xy = shapely.get_coordinates(self.polygon)
+        if not self.arc_vertices:
+            return xy
+        keep = []
+        for ring in (self.polygon.exterior, *self.polygon.interiors):
+            pts = np.asarray(ring.coords)[:-1]
+            d_in = pts - np.roll(pts, 1, axis=0)
+            d_out = np.roll(pts, -1, axis=0) - pts
+            turn = np.abs(np.arctan2(d_in[:, 0] * d_out[:, 1] - d_in[:, 1] * d_out[:, 0],
+                                     np.einsum("ij,ij->i", d_in, d_out)))
+            on_arc = np.array([(float(x), float(z)) in self.arc_vertices for x, z in pts], dtype=bool)
+            keep.append(pts[~on_arc | (turn >= CORNER_TURN)])
+        return np.concatenate(keep)
 
 
 @dataclass(frozen=True)
@@ -182,11 +205,12 @@ class Geometry:
         return out
 
     def breakpoints(self) -> tuple[np.ndarray, np.ndarray]:
-        """All r and z coordinates of region vertices, probes and the box (m)."""
+        """The r and z coordinates of the regions' corners (`Region.corners`: every vertex but the inner ones
+        of arc polylines), the probes' ends and the box (m)."""
         rs = [0.0, self.box[0]]
         zs = [self.box[1], self.box[2]]
         for reg in self.regions:
-            xy = shapely.get_coordinates(reg.polygon)
+            xy = reg.corners()
             rs.extend(xy[:, 0])
             zs.extend(xy[:, 1])
         for p in self.probes:
