@@ -515,11 +515,13 @@ def _assemble(verts, edges, pts, corners: dict[int, _Corner], curved: bool, name
     while len(coords) > 1 and math.hypot(coords[0][0] - coords[-1][0], coords[0][1] - coords[-1][1]) < _TOL:
         coords.pop()
         source.pop()
-    for (x, _), src in zip(coords, source, strict=True):
-        if x < -_TOL and src >= 0:
-            other = "false" if verts[src].clockwise else "true"
-            raise OutlineError(f"the arc from {name((src - 1) % n)} to {name(src)} crosses the axis (it reaches "
-                               f"r = {x / MM:.4g} mm): make it turn the other way (clockwise: {other})", src)
+    crossing = [(x, src) for (x, _), src in zip(coords, source, strict=True) if x < -_TOL and src >= 0]
+    if crossing:
+        src = crossing[0][1]
+        x = min(x for x, s in crossing if s == src)
+        other = "false" if verts[src].clockwise else "true"
+        raise OutlineError(f"the arc from {name((src - 1) % n)} to {name(src)} crosses the axis (it reaches "
+                           f"r = {x / MM:.4g} mm): make it turn the other way (clockwise: {other})", src)
     if curved:
         coords = [(max(x, 0.0) if x > -_TOL else x, z) for x, z in coords]
         inner = {(max(x, 0.0) if x > -_TOL else x, z) for x, z in inner}

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import shapely
-from shapely.geometry import Polygon, box
+from shapely.geometry import box
 
 from .. import coil as wires
 from ..design import Design, config_hash, magnetics_hash
@@ -38,6 +38,7 @@ from ..magnetics.newton import NewtonSettings
 from ..materials import Material, load_library, material_from_spec
 from ..units import MM
 from . import keypath
+from .shapes import region_shape
 from .yamlsource import Section, Source, load_yaml
 
 _TOP_KEYS = ("name", "description", "geometry", "coils", "probes", "materials", "solver", "tables", "fluid",
@@ -432,39 +433,16 @@ def _explicit_regions(section: Section, materials) -> tuple[list[Region], str, t
     for sec in section.items("regions"):
         if not isinstance(sec.data, dict):
             raise sec.error("each region must be a mapping {name, material, rect | polygon}")
-        sec.reject_unknown(("name", "material", "rect", "polygon"))
+        sec.reject_unknown(("name", "material", "rect", "polygon", "fillet"))
         name = sec.string("name")
         if name in names:
             raise sec.error(f"region name {name!r} is used twice", "name")
         names.add(name)
         material = _material_name(sec, "material", materials)
-        regions.append(Region(name, material, _shape(sec)))
+        regions.append(Region(name, material, *region_shape(sec)))
     if not regions:
         raise section.error("must list at least one region", "regions")
     return regions, _material_name(section, "background", materials, "air"), _box(section, regions)
-
-
-def _shape(sec: Section) -> Polygon:
-    if sec.has("rect") == sec.has("polygon"):
-        raise sec.error("needs exactly one of rect: [r0, r1, z0, z1] or polygon: [[r, z], ...] (mm)")
-    if sec.has("rect"):
-        r0, r1, z0, z1 = (v * MM for v in sec.numbers("rect", 4, unit="mm"))
-        if r0 < 0 or r1 <= r0 or z1 <= z0:
-            raise sec.error("must be [r0, r1, z0, z1] with 0 <= r0 < r1 and z0 < z1 (mm)", "rect")
-        return box(r0, z0, r1, z1)
-    points = []
-    for k, pt in enumerate(sec.items("polygon")):
-        ok = isinstance(pt.data, list) and len(pt.data) == 2
-        if not ok or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in pt.data):
-            raise sec.error(f"each vertex must be [r, z] in mm, got {pt.data!r}", f"polygon[{k}]")
-        r, z = float(pt.data[0]), float(pt.data[1])
-        if r < 0:
-            raise sec.error(f"r must be >= 0 (the half-plane r >= 0), got {r:g}", f"polygon[{k}]")
-        points.append((r * MM, z * MM))
-    poly = Polygon(points) if len(points) >= 3 else Polygon()
-    if poly.is_empty or not poly.is_valid or poly.area <= 0:
-        raise sec.error("must be a simple (non-self-intersecting) polygon with at least 3 vertices", "polygon")
-    return poly
 
 
 def _explicit_windings(specs: list[_CoilSpec], regions: list[Region]) -> dict[str, tuple[Winding, ...]]:
