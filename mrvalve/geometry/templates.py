@@ -18,6 +18,11 @@ Templates
     The usual MR-damper piston: coils wound in grooves of the core, steel
     poles between and beside the grooves, a steel housing outside the gap;
     neighbouring stages have opposite polarity.
+
+Both take ``pole_fillet`` (a radius) or ``pole_chamfer`` (a leg along each edge), 0 by default: they
+round or cut the pole pieces' steel corners at the gap, where each active segment ends (the housing
+template's two poles, at both ends of each; the core template's poles, at the grooves and at the
+core's ends). The fluid fills what the rounding takes away. At 0 the geometry is the sharp one, exactly.
 """
 
 from __future__ import annotations
@@ -25,10 +30,12 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+import shapely
 from shapely.geometry import box
 
 from ..errors import ConfigError
 from .model import Probe, Region, Winding
+from .outline import OutlineError, floor_digits, round_corners
 
 
 @dataclass(frozen=True)
@@ -68,6 +75,48 @@ class Built:
 
 def _rect(name: str, material: str, r0: float, r1: float, z0: float, z1: float) -> Region:
     return Region(name, material, box(r0, z0, r1, z1))
+
+
+def _pole_rounding(p: dict[str, float]) -> tuple[float, float]:
+    """(fillet, chamfer) of the pole corners at the gap (m); not both."""
+    fillet, chamfer = p.get("pole_fillet", 0.0), p.get("pole_chamfer", 0.0)
+    if fillet > 0 and chamfer > 0:
+        raise ConfigError("geometry.pole_chamfer", f"conflicts with pole_fillet ({fillet * 1e3:g} mm): the pole "
+                          "corners are rounded or chamfered, not both; set one of them to 0")
+    return fillet, chamfer
+
+
+def _rounded_poles(
+    parts: list[tuple[Region, list[tuple[float, float]]]], fillet: float, chamfer: float, fluid: Region
+) -> tuple[list[Region], Region]:
+    """Each (pole region, its corners at the gap) with those corners rounded or chamfered, and the fluid
+    region grown by what the rounding took away. A rounding too large for a pole is a ConfigError at its
+    parameter, naming the corner and edges and the largest that fits every pole."""
+    key, size = ("pole_fillet", fillet) if fillet > 0 else ("pole_chamfer", chamfer)
+    outlines, failed = [], []
+    for reg, corners in parts:
+        try:
+            outlines.append(round_corners(reg.polygon, corners, fillet, chamfer))
+        except OutlineError as exc:
+            failed.append((reg.name, exc))
+    if failed:
+        name, exc = failed[0]
+        if any(e.largest is None for _, e in failed):  # not a size that is too large: the template is at fault
+            raise AssertionError(f"rounding the {name} corners at the gap failed: {exc}")
+        largest = min(e.largest for _, e in failed)
+        raise ConfigError(
+            f"geometry.{key}",
+            f"{key} {size * 1e3:g} mm is too large for {name} (points (r, z) in mm): {exc.reason}; the largest "
+            f"that fits is {floor_digits(largest * 1e3)} mm",
+        )
+    pieces = [piece for o in outlines for piece in o.pieces]
+    grown = shapely.union_all([fluid.polygon, *pieces])
+    if grown.geom_type != "Polygon":  # the pieces touch the gap along the pole faces
+        raise AssertionError(f"the rounded pole corners are not next to the gap: {grown.geom_type}")
+    curved = frozenset().union(*(o.arc_vertices for o in outlines))
+    poles = [Region(reg.name, reg.material, o.polygon, o.arc_vertices)
+             for (reg, _), o in zip(parts, outlines, strict=True)]
+    return poles, Region(fluid.name, fluid.material, grown, curved)
 
 
 def _split(needs: Sequence[CoilNeed], span: float, across: float, where: str) -> list[tuple[float, float]]:
@@ -128,12 +177,20 @@ def _housing_coil(p: dict[str, float], mat: dict[str, str], needs: Sequence[Coil
             f"the coil window ({hw * 1e3:g} mm high) must be at least spacer_length ({ls * 1e3:g} mm) and "
             f"leave a steel end wall inside the poles (less than {2 * half * 1e3:g} mm)",
         )
+    fillet, chamfer = _pole_rounding(p)
     behind = box(r_win, -hw / 2, r_out, hw / 2)  # window and housing wall
+    gap = _rect("gap", mat["fluid"], rc, bore, -half - over, half + over)
+    lower = Region("pole_lower", mat["poles"], box(bore, -half, r_out, -ls / 2).difference(behind))
+    upper = Region("pole_upper", mat["poles"], box(bore, ls / 2, r_out, half).difference(behind))
+    if fillet > 0 or chamfer > 0:
+        (lower, upper), gap = _rounded_poles(
+            [(lower, [(bore, -half), (bore, -ls / 2)]), (upper, [(bore, ls / 2), (bore, half)])], fillet, chamfer, gap
+        )
     regions = [
         _rect("core", mat["core"], 0.0, rc, -half - over, half + over),
-        _rect("gap", mat["fluid"], rc, bore, -half - over, half + over),
-        Region("pole_lower", mat["poles"], box(bore, -half, r_out, -ls / 2).difference(behind)),
-        Region("pole_upper", mat["poles"], box(bore, ls / 2, r_out, half).difference(behind)),
+        gap,
+        lower,
+        upper,
         _rect("spacer", mat["spacer"], bore, r_win, -ls / 2, ls / 2),
         _rect("housing", mat["housing"], r_win + dw, r_out, -hw / 2, hw / 2),
     ]
@@ -163,12 +220,20 @@ def _core_coil(p: dict[str, float], mat: dict[str, str], needs: Sequence[CoilNee
             f"the groove ({dg * 1e3:g} mm deep) cuts through the core axis (core_radius {rc * 1e3:g} mm): "
             "groove and axis collide",
         )
+    fillet, chamfer = _pole_rounding(p)
     length = n * wg + (n + 1) * lp
     z0 = -length / 2
     bore = rc + g
+    core = _rect("core", mat["core"], 0.0, rc, z0, -z0)
+    gap = _rect("gap", mat["fluid"], rc, bore, z0, -z0)
+    if fillet > 0 or chamfer > 0:
+        starts = [z0 + lp + k * (wg + lp) for k in range(n)]
+        comb = core.polygon.difference(shapely.union_all([box(rc - dg, zs, rc, zs + wg) for zs in starts]))
+        corners = [(rc, z0), (rc, -z0), *((rc, z) for zs in starts for z in (zs, zs + wg))]
+        (core,), gap = _rounded_poles([(Region(core.name, core.material, comb), corners)], fillet, chamfer, gap)
     regions = [
-        _rect("core", mat["core"], 0.0, rc, z0, -z0),
-        _rect("gap", mat["fluid"], rc, bore, z0, -z0),
+        core,
+        gap,
         _rect("housing", mat["housing"], bore, bore + th, z0, -z0),
     ]
     if needs and len(needs) not in (1, n):
@@ -197,6 +262,12 @@ def _fit_check(need: CoilNeed, area: float) -> float:
     return area
 
 
+_POLE_EDGES = (
+    Parameter("pole_fillet", 0.0, "nonnegative", "radius rounding the poles' steel corners at the gap (0: sharp)"),
+    Parameter("pole_chamfer", 0.0, "nonnegative",
+              "chamfer of the poles' steel corners at the gap, along each edge (0: sharp; not with pole_fillet)"),
+)
+
 TEMPLATES: dict[str, Template] = {
     "annular_housing_coil": Template(
         "annular_housing_coil",
@@ -211,6 +282,7 @@ TEMPLATES: dict[str, Template] = {
                       "axial height of the coil window (0: = spacer_length; taller windows reach behind the poles)"),
             Parameter("housing_thickness", None, doc="radial wall of the steel housing"),
             Parameter("core_overhang", 0.0, "nonnegative", "core and gap beyond each pole"),
+            *_POLE_EDGES,
         ),
         {"core": "en3a", "poles": "en3a", "housing": "en3a", "spacer": "aluminium",
          "fluid": "mrf_132dg", "coil": "copper"},
@@ -226,6 +298,7 @@ TEMPLATES: dict[str, Template] = {
             Parameter("groove_depth", None, doc="radial depth of each groove"),
             Parameter("housing_thickness", None, doc="radial wall of the steel housing (cylinder)"),
             Parameter("stages", 1, doc="number of coil grooves (integer)"),
+            *_POLE_EDGES,
         ),
         {"core": "en3a", "housing": "en3a", "fluid": "mrf_132dg", "coil": "copper"},
         _core_coil,
