@@ -342,11 +342,12 @@ def build_outline(vertices: Sequence[Vertex], fillet: float = 0.0, name: Callabl
         raise OutlineError("must be a simple (non-self-intersecting) polygon with at least 3 vertices "
                            "(or 2 joined by an arc)")
     pts = [np.array([v.r, v.z], dtype=float) for v in verts]
-    for j in range(n):
-        for i in range(j):
-            if _same(verts[i], verts[j]):
-                raise OutlineError(f"repeats {name(i)} ({verts[j].r / MM:g}, {verts[j].z / MM:g}) mm: an outline "
-                                   "visits each point once (and closes by itself)", j)
+    seen: dict[tuple[int, int], int] = {}
+    for j, v in enumerate(verts):  # points closer than _TOL are one (up to rounding at the grid's cell edges)
+        i = seen.setdefault((round(v.r / _TOL), round(v.z / _TOL)), j)
+        if i != j:
+            raise OutlineError(f"repeats {name(i)} ({v.r / MM:g}, {v.z / MM:g}) mm: an outline visits each point "
+                               "once (and closes by itself)", j)
     if not has_arc and _collinear(pts):
         raise OutlineError("has zero area: all its vertices lie on one straight line")
     edges: list[_Edge] = []  # edges[k] runs from vertex k-1 into vertex k
