@@ -12,7 +12,8 @@ import sys
 import time
 
 from mrvalve import load_design, with_currents
-from mrvalve.magnetics.fd import FdSettings, prepare
+from mrvalve.magnetics.fd import prepare
+from mrvalve.magnetics.settings import SolverSettings
 
 
 def best_time(model, currents, repeats: int = 5):
@@ -29,7 +30,7 @@ def main(config: str = "configs/dual_coil_051.yaml") -> None:
     currents = with_currents(design, {})
     rows = []
     for factor in (1, 2, 4):
-        settings = FdSettings(grid=design.settings.grid.refined(factor), newton=design.settings.newton)
+        settings = SolverSettings(grid=design.settings.grid.refined(factor), newton=design.settings.newton)
         t0 = time.perf_counter()
         model = prepare(design.geometry, design.materials, settings)
         t_prep = time.perf_counter() - t0

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 from .errors import ConfigError
 from .geometry.model import Geometry
-from .magnetics.fd import FdSettings
+from .magnetics.settings import SolverSettings
 from .materials import Material
 
 
@@ -31,7 +31,7 @@ class Design:
     raw: dict
     geometry: Geometry
     materials: Mapping[str, Material]
-    settings: FdSettings
+    settings: SolverSettings
     config_hash: str
     magnetics_hash: str  # of the sections the lookup table depends on
     source: str  # file name, or "<dict>"

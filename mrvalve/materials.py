@@ -244,6 +244,18 @@ class Material:
         dx = x - t.b2[k]
         return np.asarray(t.energy[k] + 0.5 * dx * (t.nu[k] + 0.5 * t.slope[k] * dx))
 
+    def energy_and_reluctivity(self, b2: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(`energy_density`, nu, d nu/d b2) at b2 = |B|^2 [T^2] with one table search (the solver's inner loop)."""
+        b2 = np.asarray(b2, dtype=float)
+        if self._table is None:
+            nu = self._nu_linear()
+            return 0.5 * nu * np.maximum(b2, 0.0), np.full(b2.shape, nu), np.zeros(b2.shape)
+        t = self._table
+        x, k = self._locate(b2)
+        dx = x - t.b2[k]
+        slope = t.slope[k]
+        return t.energy[k] + 0.5 * dx * (t.nu[k] + 0.5 * slope * dx), t.nu[k] + slope * dx, slope
+
     def mu_r_secant(self, b: ArrayLike) -> np.ndarray:
         """Secant relative permeability B/(mu0 H) at flux density b [T] (any shape).
 

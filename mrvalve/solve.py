@@ -14,19 +14,18 @@ from collections.abc import Mapping
 
 from .design import Design, with_currents
 from .errors import MrvalveError, MrvalveWarning
-from .magnetics.fd import prepare
 from .magnetics.operating_point import doubts
+from .magnetics.settings import BACKENDS
 from .magnetics.solution import FieldSolution
 
-BACKENDS = ("fd", "femm")
 
-
-def point_solver(design: Design, backend: str = "fd", check: bool = False):
+def point_solver(design: Design, backend: str | None = None, check: bool = False):
     """A function (currents in A, previous solution or None) → FieldSolution for `design`.
 
-    The fd model is discretised once and warm-starts from the previous
-    solution; other backends solve each point afresh. With `check`, doubtful
-    points warn (module doc).
+    `backend` None takes the config's (solver.backend, fe by default). The fe
+    and fd models are discretised once and warm-start from the previous
+    solution; femm solves each point afresh. With `check`, doubtful points
+    warn (module doc).
     """
     solve = _backend_solver(design, backend)
     if not check:
@@ -41,8 +40,9 @@ def point_solver(design: Design, backend: str = "fd", check: bool = False):
     return checked
 
 
-def _backend_solver(design: Design, backend: str):
+def _backend_solver(design: Design, backend: str | None):
     """The backend's own (currents, previous) → FieldSolution function, unchecked."""
+    backend = backend or design.settings.backend
     if backend not in BACKENDS:
         raise MrvalveError(f"unknown backend {backend!r}; available: {', '.join(BACKENDS)}")
     if backend == "femm":
@@ -55,7 +55,13 @@ def _backend_solver(design: Design, backend: str):
             return solve_femm(design.geometry, design.materials, amps, grid=design.settings.grid, install=install)
 
         return femm_point
-    return prepare(design.geometry, design.materials, design.settings).solve
+    if backend == "fd":
+        from .magnetics.fd import prepare
+
+        return prepare(design.geometry, design.materials, design.settings).solve
+    from .magnetics.fe import prepare_fe
+
+    return prepare_fe(design.geometry, design.materials, design.settings).solve
 
 
 def _warn_doubts(design: Design, solution: FieldSolution, warned: set[str]) -> None:
@@ -67,7 +73,7 @@ def _warn_doubts(design: Design, solution: FieldSolution, warned: set[str]) -> N
 
 
 def solve_design(
-    design: Design, currents: Mapping[str, float] | None = None, backend: str = "fd"
+    design: Design, currents: Mapping[str, float] | None = None, backend: str | None = None
 ) -> FieldSolution:
     """Solve `design` at its operating currents, with per-coil overrides (A)."""
     return point_solver(design, backend, check=True)(with_currents(design, currents or {}), None)

@@ -18,7 +18,7 @@ import numpy as np
 from ..design import Design
 from ..errors import MrvalveError
 from ..hydraulics.annulus import Annulus
-from ..magnetics.fd import FdSettings
+from ..magnetics.settings import SolverSettings
 from ..magnetics.transient import TransientModel, TransientResult, transient_model
 from ..tables.table import Table
 from .eddy_reduced import FitStore, ReducedStep, level_times, reduced_step
@@ -29,7 +29,7 @@ from .spec import EvalSpec, eval_spec
 
 def eddy_current_model(design: Design, spec: EvalSpec | None = None,
                        conductivity: Mapping[str, float] | None = None,
-                       settings: FdSettings | None = None) -> TransientModel:
+                       settings: SolverSettings | None = None) -> TransientModel:
     """The transient model of `design` with its gap pressure at the response flow.
 
     σ (S/m) per region is `conductivity` when given, else the config's

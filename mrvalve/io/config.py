@@ -32,9 +32,10 @@ from ..geometry.model import (
     visible_parts,
 )
 from ..geometry.templates import TEMPLATES, CoilNeed
-from ..magnetics.fd import FdSettings
 from ..magnetics.grid import GridSettings
+from ..magnetics.mesh import MeshSettings
 from ..magnetics.newton import NewtonSettings
+from ..magnetics.settings import BACKENDS, SolverSettings
 from ..materials import Material, load_library, material_from_spec
 from ..units import MM
 from . import keypath
@@ -117,24 +118,60 @@ def _material_name(section: Section, key: str, materials: Mapping[str, Material]
 
 
 # -- solver settings -------------------------------------------------------------
-def _settings(section: Section) -> FdSettings:
-    section.reject_unknown(("h_max", "h_far", "min_cells", "growth", "max_cells", "tolerance", "max_iterations"))
-    defaults = GridSettings()
+def _settings(section: Section) -> SolverSettings:
+    grid_keys = ("min_cells", "growth", "max_cells")
+    mesh_keys = ("across", "h_corner", "grading", "max_elements")
+    section.reject_unknown(("backend", "h_max", "h_far", *grid_keys, *mesh_keys, "tolerance", "newton_tolerance",
+                            "max_iterations"))
+    backend = section.string("backend", "fe")
+    if backend not in BACKENDS:
+        raise section.error(f"unknown backend {backend!r}; available: {', '.join(BACKENDS)}", "backend")
+    g, m = GridSettings(), MeshSettings()
+
+    def size(key: str, default: float) -> float:
+        return section.number(key, default / MM, positive=True, unit="mm") * MM
+
     grid = GridSettings(
-        h_max=section.number("h_max", defaults.h_max / MM, positive=True, unit="mm") * MM,
-        h_far=section.number("h_far", defaults.h_far / MM, positive=True, unit="mm") * MM,
-        min_cells=section.integer("min_cells", defaults.min_cells, positive=True),
-        growth=section.number("growth", defaults.growth, positive=True),
-        max_cells=section.integer("max_cells", defaults.max_cells, positive=True),
+        h_max=size("h_max", g.h_max),
+        h_far=size("h_far", g.h_far),
+        min_cells=section.integer("min_cells", g.min_cells, positive=True),
+        growth=section.number("growth", g.growth, positive=True),
+        max_cells=section.integer("max_cells", g.max_cells, positive=True),
     )
     if grid.growth < 1.0:
         raise section.error("must be >= 1 (ratio of neighbouring cell sizes)", "growth")
+    mesh = MeshSettings(
+        h_max=size("h_max", m.h_max),
+        h_far=size("h_far", m.h_far),
+        across=section.number("across", m.across, positive=True),
+        h_corner=size("h_corner", m.h_corner),
+        grading=section.number("grading", m.grading, positive=True),
+        max_elements=section.integer("max_elements", m.max_elements, positive=True),
+    )
     newton_defaults = NewtonSettings()
     newton = NewtonSettings(
-        tolerance=section.number("tolerance", newton_defaults.tolerance, positive=True),
+        tolerance=section.number("newton_tolerance", newton_defaults.tolerance, positive=True),
         max_iterations=section.integer("max_iterations", newton_defaults.max_iterations, positive=True),
     )
-    return FdSettings(grid=grid, newton=newton)
+    return SolverSettings(backend=backend, grid=grid, mesh=mesh, newton=newton, tolerance=_tolerance(section))
+
+
+def _tolerance(section: Section) -> float | None:
+    """solver.tolerance: the largest estimated discretisation error as a percentage, e.g. "0.1 %" (a fraction inside)."""
+    if not section.has("tolerance"):
+        return None
+    text = section.child("tolerance").data
+    match = re.fullmatch(r"\s*([0-9.eE+-]+)\s*%\s*", text) if isinstance(text, str) else None
+    try:
+        value = float(match.group(1)) / 100.0 if match else None
+    except ValueError:
+        value = None
+    if value is None or not np.isfinite(value):
+        raise section.error(f"must be a percentage such as 0.1 % (the largest estimated discretisation error), "
+                            f"got {text!r}; Newton's residual is newton_tolerance", "tolerance")
+    if not 1e-4 <= value <= 0.1:
+        raise section.error(f"must lie between 0.01 % and 10 %, got {value * 100:g} %", "tolerance")
+    return value
 
 
 # -- coils ---------------------------------------------------------------------------

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -19,25 +19,17 @@ from ..materials import Material
 from ..threads import one_thread
 from .discretise import CellSystem, cell_system, expand, scatter
 from .fields import part_saturation, probe_result
-from .grid import Grid, GridSettings, build_grid
+from .grid import Grid, build_grid
 from .newton import (
     MaterialCells,
-    NewtonSettings,
     flux_linkages,
     inductance_and_slopes,
     solve_newton,
 )
+from .settings import SolverSettings
 from .solution import FieldMap, FieldSolution, SolverInfo
 
 MAX_STEP_RATIO = 2.0  # longest step ahead, relative to the step behind, that a curvature prediction spans
-
-
-@dataclass(frozen=True)
-class FdSettings:
-    """Grid resolution and Newton controls of the built-in solver."""
-
-    grid: GridSettings = field(default_factory=GridSettings)
-    newton: NewtonSettings = field(default_factory=NewtonSettings)
 
 
 @dataclass(frozen=True)
@@ -90,7 +82,7 @@ class FdModel:
     cells: MaterialCells
     region_index: np.ndarray  # (nz-1, nr-1) region of each cell, −1 = background
     coil_loads: tuple[np.ndarray, ...]  # free-node load per ampere, one per coil
-    settings: FdSettings
+    settings: SolverSettings
 
     def solve(self, currents: Sequence[float], start: FieldSolution | None = None) -> FieldSolution:
         """Solve at coil currents (A, in the geometry's coil order).
@@ -164,10 +156,10 @@ class FdModel:
 
 
 def prepare(
-    geometry: Geometry, materials: Mapping[str, Material], settings: FdSettings | None = None
+    geometry: Geometry, materials: Mapping[str, Material], settings: SolverSettings | None = None
 ) -> FdModel:
     """Discretise `geometry` on a graded tensor grid (see `grid.py`)."""
-    settings = settings or FdSettings()
+    settings = settings or SolverSettings()
     r_breaks, z_breaks = geometry.breakpoints()
     grid = build_grid(r_breaks, z_breaks, geometry.device_extent(), settings.grid)
     system = cell_system(grid)

@@ -11,7 +11,7 @@ a banded Cholesky (LAPACK) on the tensor grid's narrow band, the sparse LU
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -168,6 +168,7 @@ class Tangent:
     matrix: sp.csc_matrix
     lu: BandedCholesky | spla.SuperLU | None = None
     order: np.ndarray | None = None  # unknowns' order for the banded factorisation (None: natural)
+    factoriser: Callable[[sp.csc_matrix], object] | None = None  # None: `factorise_spd` in `order`
     max_cg: int = 12
     factorisations: int = 0
     fresh: bool = False  # lu factorises `matrix` itself
@@ -185,7 +186,7 @@ class Tangent:
 
     def refactorise(self) -> None:
         """Factorise the current Jacobian (the LU is then fresh)."""
-        self.lu = factorise_spd(self.matrix, self.order)
+        self.lu = factorise_spd(self.matrix, self.order) if self.factoriser is None else self.factoriser(self.matrix)
         self.factorisations += 1
         self.fresh = True
 
@@ -240,6 +241,24 @@ def _too_slow(reduction: np.ndarray, rtol: float, done: int, maxiter: int) -> bo
     return np.log(rtol) / (np.log(worst) / done) > maxiter
 
 
+class FdEnergy:
+    """The tensor grid's discrete energy as `minimise` sees it: states and Jacobians of free-node ψ."""
+
+    def __init__(self, system: CellSystem, cells: MaterialCells):
+        self.system = system
+        self.groups = cells.groups()
+        self.order = system.band_order
+
+    def state(self, psi_free: np.ndarray, load: np.ndarray) -> EnergyState:
+        return EnergyState(self.system, self.groups, psi_free, load)
+
+    def jacobian(self, state: EnergyState) -> sp.csc_matrix:
+        return jacobian(self.system, state)
+
+    def factorise(self, matrix: sp.csc_matrix) -> BandedCholesky | spla.SuperLU:
+        return factorise_spd(matrix, self.order)
+
+
 def solve_newton(
     system: CellSystem,
     cells: MaterialCells,
@@ -249,33 +268,46 @@ def solve_newton(
     preconditioner: BandedCholesky | spla.SuperLU | None = None,
     alternatives: Sequence[np.ndarray] = (),
 ) -> NewtonResult:
-    """Minimise the discrete energy for the free-node load vector `load` (A·m).
+    """Minimise the tensor grid's discrete energy for the free-node load vector `load` (A·m) (see `minimise`)."""
+    return minimise(FdEnergy(system, cells), load, settings, start, preconditioner, alternatives)
 
-    `start` warm-starts ψ, or the one of `alternatives` of lower energy Π
-    does; `preconditioner` is a factorisation from a nearby solve (e.g. the
-    neighbouring table point) to reuse.
+
+def minimise(
+    problem,
+    load: np.ndarray,
+    settings: NewtonSettings,
+    start: np.ndarray | None = None,
+    preconditioner=None,
+    alternatives: Sequence[np.ndarray] = (),
+) -> NewtonResult:
+    """Newton with a line search on a convex discrete energy Π(x) = W(x) − loadᵀx.
+
+    `problem` gives `state(x, load)` (with psi_free, b2, nu, energy, objective,
+    gradient), `jacobian(state)` (sparse SPD) and `factorise(matrix)`. `start`
+    warm-starts x, or the one of `alternatives` of lower Π does;
+    `preconditioner` is a factorisation from a nearby solve to reuse.
     """
-    groups = cells.groups()
     if not np.any(load):  # no current: the field is zero, whatever the start
         start = None
-    psi = np.zeros(len(system.free)) if start is None else np.asarray(start, dtype=float).copy()
-    state = EnergyState(system, groups, psi, load)
+    n = len(load)
+    psi = np.zeros(n) if start is None else np.asarray(start, dtype=float).copy()
+    state = problem.state(psi, load)
     if start is not None:
         for other in alternatives:  # the start of lowest energy Π is nearest the minimum of the convex Π
-            candidate = EnergyState(system, groups, np.asarray(other, dtype=float).copy(), load)
+            candidate = problem.state(np.asarray(other, dtype=float).copy(), load)
             if candidate.objective < state.objective:
                 state = candidate
     scale = max(float(np.linalg.norm(load)), 1e-300)
     residual = float(np.linalg.norm(state.gradient)) / scale
     iterations = 0
-    tangent = Tangent(jacobian(system, state), preconditioner, system.band_order)
+    tangent = Tangent(problem.jacobian(state), preconditioner, factoriser=problem.factorise)
     converged = residual <= settings.tolerance
     while not converged and iterations < settings.max_iterations:
         step = -tangent.solve(state.gradient, rtol=forcing(residual, settings.tolerance))
-        state, progressed = _line_search(system, groups, state, step, load)
+        state, progressed = _line_search(problem, state, step, load)
         iterations += 1
         residual = float(np.linalg.norm(state.gradient)) / scale
-        tangent.update(jacobian(system, state))
+        tangent.update(problem.jacobian(state))
         relative_step = np.linalg.norm(step) / max(np.linalg.norm(state.psi_free), 1e-300)
         # at round-off the kinks of the tabulated ν(B²) can make Newton cycle between two
         # quadratic models; a step that small no longer changes any reported figure
@@ -304,7 +336,7 @@ def forcing(residual: float, tolerance: float) -> float:
     return min(0.1, max(0.1 * residual, 0.1 * tolerance / max(residual, 1e-300)))
 
 
-def _line_search(system, groups, state: EnergyState, step: np.ndarray, load: np.ndarray) -> tuple[EnergyState, bool]:
+def _line_search(problem, state, step: np.ndarray, load: np.ndarray):
     """Backtrack until the energy falls (Armijo) or, at round-off, the residual does.
 
     Returns the new state and whether it made progress. Round-off is the
@@ -319,7 +351,7 @@ def _line_search(system, groups, state: EnergyState, step: np.ndarray, load: np.
     alpha = 1.0
     in_roundoff = 0
     for _ in range(30):
-        trial = EnergyState(system, groups, state.psi_free + alpha * step, load)
+        trial = problem.state(state.psi_free + alpha * step, load)
         if trial.objective < state.objective and trial.objective <= state.objective + 1e-4 * alpha * slope:
             return trial, True
         at_roundoff = abs(trial.objective - state.objective) <= noise

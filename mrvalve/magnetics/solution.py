@@ -78,6 +78,7 @@ class SolverInfo:
     residual: float  # final relative residual
     wall_time: float  # s
     converged: bool
+    elements: int = 0  # triangles of a body-fitted mesh; 0 on a grid
 
 
 @dataclass(frozen=True)
@@ -88,6 +89,23 @@ class FieldMap:
     z: np.ndarray  # (nz,) node heights
     psi: np.ndarray  # (nz, nr) r·Aφ at nodes, Wb/rad
     b: np.ndarray  # (nz-1, nr-1) |B| per cell, T
+
+
+@dataclass(frozen=True)
+class MeshFieldMap:
+    """Field of a P2 solution on its triangle mesh, for plots (m, T)."""
+
+    nodes: np.ndarray  # (n, 2) r, z of the P2 nodes (vertices first, then edge midpoints)
+    triangles: np.ndarray  # (nt, 3) vertex indices
+    elements: np.ndarray  # (nt, 6) P2 node indices
+    a: np.ndarray  # (n,) Aφ at the nodes, Wb/m
+    b: np.ndarray  # (nt, nq) |B| at each element's quadrature points, T
+    region: np.ndarray  # (nt,) region index, −1 background
+
+    @property
+    def psi(self) -> np.ndarray:
+        """r·Aφ at the nodes (Wb/rad): its contours are flux lines."""
+        return self.nodes[:, 0] * self.a
 
 
 @dataclass(frozen=True)
@@ -108,7 +126,7 @@ class FieldSolution:
     probes: tuple[ProbeResult, ...]
     saturation: tuple[PartSaturation, ...]
     solver: SolverInfo
-    field: FieldMap | None = None
+    field: FieldMap | MeshFieldMap | None = None
     state: object | None = None  # backend state for warm starts (fd: `WarmStart`)
 
     @property

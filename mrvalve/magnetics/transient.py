@@ -82,7 +82,7 @@ from ..geometry.model import Geometry
 from ..materials import Material
 from ..risetime import LEVELS, first_crossing
 from .discretise import assemble, eddy_mass, expand
-from .fd import FdModel, FdSettings, prepare
+from .fd import FdModel, SolverSettings, prepare
 from .fields import probe_result
 from .newton import EnergyState, NewtonSettings, factorise, jacobian
 from .solution import FieldSolution, ProbeResult
@@ -284,7 +284,7 @@ class TransientModel:
 def transient_model(
     geometry: Geometry,
     materials: Mapping[str, Material],
-    settings: FdSettings,
+    settings: SolverSettings,
     conductivity: Mapping[str, float] | None = None,
     *,
     name: str | None = None,

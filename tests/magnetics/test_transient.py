@@ -19,7 +19,7 @@ from mrvalve.evaluation.transient import eddy_current_model, transient_step_resp
 from mrvalve.io.config import design_from_dict
 from mrvalve.io.transient_csv import write_csv
 from mrvalve.magnetics.discretise import eddy_mass
-from mrvalve.magnetics.fd import FdSettings
+from mrvalve.magnetics.settings import SolverSettings
 from mrvalve.magnetics.transient import SwitchOff, step_times
 from mrvalve.materials import MU0
 
@@ -222,7 +222,7 @@ def test_time_step_and_grid_convergence_of_the_small_coil_current(dual, dual_mod
     assert 1e-5 < base < 1e-4
     assert t63(dual_model, 160, 5e-7) == pytest.approx(base, rel=0.01)
     fine = eddy_current_model(dual, conductivity={},
-                              settings=FdSettings(grid=dual.settings.grid.refined(2), newton=dual.settings.newton))
+                              settings=SolverSettings(grid=dual.settings.grid.refined(2), newton=dual.settings.newton))
     assert t63(fine, 80, 1e-6) == pytest.approx(base, rel=0.06)
 
 

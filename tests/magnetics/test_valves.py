@@ -7,7 +7,8 @@ import pytest
 import shipped
 
 from mrvalve.io.config import design_from_dict, load_design
-from mrvalve.magnetics.fd import FdSettings, prepare
+from mrvalve.magnetics.fd import prepare
+from mrvalve.magnetics.settings import SolverSettings
 from mrvalve.solve import solve_design
 
 DUAL = str(shipped.CONFIGS / "dual_coil_051.yaml")
@@ -20,7 +21,7 @@ def dual(dual_design):
 
 
 def _solve(design, currents, grid=None):
-    settings = design.settings if grid is None else FdSettings(grid=grid, newton=design.settings.newton)
+    settings = design.settings if grid is None else SolverSettings(grid=grid, newton=design.settings.newton)
     return prepare(design.geometry, design.materials, settings).solve(currents)
 
 

@@ -14,8 +14,9 @@ import shipped
 import yaml
 
 from mrvalve.io.config import design_from_dict
-from mrvalve.magnetics.fd import FdModel, FdSettings, prepare
+from mrvalve.magnetics.fd import FdModel, prepare
 from mrvalve.magnetics.newton import EnergyState, jacobian
+from mrvalve.magnetics.settings import SolverSettings
 from mrvalve.tables.build import build_table
 
 REFERENCE_TOLERANCE = 1e-11  # relative Newton residual of the reference solves (the default is 1e-7)
@@ -45,7 +46,7 @@ def _reference_solver(model: FdModel):
 def tables():
     design = _design()
     fast = prepare(design.geometry, design.materials, design.settings)
-    settings: FdSettings = design.settings
+    settings: SolverSettings = design.settings
     tight = replace(settings, newton=replace(settings.newton, tolerance=REFERENCE_TOLERANCE))
     reference = _reference_solver(prepare(design.geometry, design.materials, tight))
     return (build_table(design, fast.solve), build_table(design, fast.solve),
