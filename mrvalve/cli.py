@@ -127,8 +127,9 @@ def _parse_currents(items: list[str]) -> dict[str, float]:
 def solve(
     config: Annotated[Path, _CONFIG],
     current: Annotated[list[str] | None, _CURRENT] = None,
-    backend: Annotated[str, typer.Option(metavar="NAME", help="field solver: fd (built-in) or femm "
-                                                              "(FEMM 4.2 / xfemm)")] = "fd",
+    backend: Annotated[str | None, typer.Option(metavar="NAME", help="field solver: fe (built-in P2, the default), "
+                                                                     "fd (tensor grid) or femm (FEMM 4.2 / xfemm); "
+                                                                     "default: the config's solver.backend")] = None,
     as_json: Annotated[bool, _JSON] = False,
     plot: Annotated[Path | None, typer.Option(metavar="FILE", help="write the |B| field map with flux lines "
                                                                    "(.png unless another extension is given)")] = None,
@@ -141,10 +142,10 @@ def solve(
     with _guarded():
         plot = _figure(plot, "--plot")
         design = load_design(config)
-        solution = solve_design(design, _parse_currents(current or []), backend)
+        solution = solve_design(design, _parse_currents(current or []), backend, estimate=True)
         if plot is not None and solution.field is None:
             raise MrvalveError(f"--plot needs a field map, which the {backend} backend does not return; "
-                               "use --backend fd")
+                               "use --backend fe")
         data = summary(design.geometry, solution)
         if as_json:
             _print_json(data)
@@ -161,12 +162,13 @@ def tables(
     out: Annotated[Path | None, typer.Option(metavar="FOLDER", help="table folder (default results/<valve "
                                                                     "name>)")] = None,
     check: Annotated[bool, typer.Option("--check", help="rebuild and compare with the committed table")] = False,
-    backend: Annotated[str, typer.Option(metavar="NAME", help="field solver: fd (built-in) or femm")] = "fd",
+    backend: Annotated[str | None, typer.Option(metavar="NAME", help="field solver: fe (built-in P2), fd or femm; "
+                                                                     "default: the config's solver.backend")] = None,
     cold: Annotated[bool, typer.Option("--cold", help="solve every point from zero (no warm starts)")] = False,
 ) -> None:
     """Tabulate gap field and coil flux linkage / inductance over the grid of coil currents."""
     from .solve import point_solver
-    from .tables.build import build_table
+    from .tables.build import build_table, error_line, with_error_estimate
     from .tables.store import check_table, load_table, save_table, table_folder
     from .tables.table import CHECK_RTOL
 
@@ -189,9 +191,12 @@ def tables(
                 raise typer.Exit(code=1)
             typer.echo(f"{folder}: {table.shape} table matches the committed one (tolerance {CHECK_RTOL:g})")
             return
+        table = with_error_estimate(design, table, backend)
         folder = write_or_rescue(folder, lambda f: save_table(table, f), "--out")
     shape = " × ".join(f"{n} {len(a)}" for n, a in zip(table.coil_names, table.axes, strict=True))
     typer.echo(f"{folder}: table of {shape} current points written (table.csv, profile_*.csv, table.json, meta.yaml)")
+    if "discretisation_error" in table.meta:
+        typer.echo(error_line(table.meta["discretisation_error"]))
 
 
 @app.command(cls=_Command)

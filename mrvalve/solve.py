@@ -5,18 +5,24 @@ current density or a steel far past its B–H data raises a `MrvalveWarning`, at
 per steel material. `point_solver` does the same only when asked (`check=True`): a table's grid reaches
 beyond the operating currents on purpose (reverse reach, headroom), so its corner points are not
 operating points; the evaluator checks the states it scores instead.
+
+The fe backend's model is meshed once per design (`fe_model`); with `solver.tolerance` set, the mesh is
+first refined where the error estimator points until every estimated error at the operating currents
+is below it. `solve_design(..., estimate=True)` and `estimate_at` attach the estimated discretisation
+error of each probe mean and flux linkage (`magnetics.estimate`).
 """
 
 from __future__ import annotations
 
 import warnings
 from collections.abc import Mapping
+from dataclasses import replace
 
 from .design import Design, with_currents
 from .errors import MrvalveError, MrvalveWarning
 from .magnetics.operating_point import doubts
 from .magnetics.settings import BACKENDS
-from .magnetics.solution import FieldSolution
+from .magnetics.solution import DiscretisationError, FieldSolution
 
 
 def point_solver(design: Design, backend: str | None = None, check: bool = False):
@@ -59,9 +65,29 @@ def _backend_solver(design: Design, backend: str | None):
         from .magnetics.fd import prepare
 
         return prepare(design.geometry, design.materials, design.settings).solve
+    return fe_model(design).solve
+
+
+def fe_model(design: Design):
+    """The design's `FeModel`: its default mesh, or one refined to `solver.tolerance` at the operating currents."""
+    from .magnetics.estimate import adapt
     from .magnetics.fe import prepare_fe
 
-    return prepare_fe(design.geometry, design.materials, design.settings).solve
+    model = prepare_fe(design.geometry, design.materials, design.settings)
+    if design.settings.tolerance is None:
+        return model
+    currents = [c.operating_current if c.operating_current is not None else 1.0 for c in design.geometry.coils]
+    return adapt(model, currents, design.settings.tolerance)[0]
+
+
+def estimate_at(design: Design, currents) -> DiscretisationError | None:
+    """The fe backend's estimated discretisation error at `currents` (A, coil order); None for other backends."""
+    from .magnetics.estimate import estimate_error
+
+    if design.settings.backend != "fe":
+        return None
+    model = fe_model(design)
+    return estimate_error(model, model.solve(currents))[0]
 
 
 def _warn_doubts(design: Design, solution: FieldSolution, warned: set[str]) -> None:
@@ -73,7 +99,21 @@ def _warn_doubts(design: Design, solution: FieldSolution, warned: set[str]) -> N
 
 
 def solve_design(
-    design: Design, currents: Mapping[str, float] | None = None, backend: str | None = None
+    design: Design, currents: Mapping[str, float] | None = None, backend: str | None = None,
+    estimate: bool = False,
 ) -> FieldSolution:
-    """Solve `design` at its operating currents, with per-coil overrides (A)."""
-    return point_solver(design, backend, check=True)(with_currents(design, currents or {}), None)
+    """Solve `design` at its operating currents, with per-coil overrides (A).
+
+    With `estimate` (fe backend), the solution carries its estimated discretisation error
+    (one more solve on the nested mesh of half the element size, about 5-10x the solve's time).
+    """
+    amps = with_currents(design, currents or {})
+    if (backend or design.settings.backend) != "fe" or not estimate:
+        return point_solver(design, backend, check=True)(amps, None)
+    from .magnetics.estimate import estimate_error
+
+    model = fe_model(design)
+    solution = model.solve(amps)
+    _warn_doubts(design, solution, set())
+    error, _fine = estimate_error(model, solution)
+    return replace(solution, error=error)

@@ -157,7 +157,7 @@ def _settings(section: Section) -> SolverSettings:
 
 
 def _tolerance(section: Section) -> float | None:
-    """solver.tolerance: the largest estimated discretisation error as a percentage, e.g. "0.1 %" (a fraction inside)."""
+    """solver.tolerance: the largest estimated discretisation error, a percentage like "0.1 %" (a fraction inside)."""
     if not section.has("tolerance"):
         return None
     text = section.child("tolerance").data

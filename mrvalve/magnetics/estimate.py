@@ -11,7 +11,7 @@ and 4 the estimate is within a factor 1.4 of the error.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import replace
 
 import numpy as np
 
@@ -19,35 +19,15 @@ from .fd import WarmStart
 from .fe import FeModel, model_on_mesh
 from .mesh import split_uniformly
 from .p2 import shape_values
-from .solution import FieldSolution
+from .solution import DiscretisationError, FieldSolution
 
 ASSUMED_ORDER = 2.0
 _RICHARDSON = 2.0**ASSUMED_ORDER / (2.0**ASSUMED_ORDER - 1.0)
 
 
-@dataclass(frozen=True)
-class DiscretisationError:
-    """Estimated relative discretisation errors (answer − converged, as fractions of the answer).
-
-    `probe_mean[k]` for probe k's mean |H|, `segments[k][j]` for its j-th active
-    segment, `flux_linkage[c]` for coil c. Zero where the figure itself is zero.
-    """
-
-    probe_mean: tuple[float, ...]
-    segments: tuple[tuple[float, ...], ...]
-    flux_linkage: tuple[float, ...]
-
-    @property
-    def worst(self) -> float:
-        """The largest relative error of any figure (magnitude)."""
-        values = [*self.probe_mean, *(v for seg in self.segments for v in seg), *self.flux_linkage]
-        return max((abs(v) for v in values), default=0.0)
-
-
 def refined_model(model: FeModel) -> FeModel:
     """The model on the mesh split uniformly into four."""
-    return model_on_mesh(model.geometry, dict(zip((m.name for m in model.materials), model.materials, strict=True)),
-                         split_uniformly(model.mesh), model.newton)
+    return model_on_mesh(model.geometry, _materials(model), split_uniformly(model.mesh), model.newton)
 
 
 def prolong(coarse: FeModel, fine: FeModel, a_coarse: np.ndarray) -> np.ndarray:
@@ -72,7 +52,7 @@ def estimate_error(model: FeModel, solution: FieldSolution, fine: FeModel | None
     a = model.system.expand(solution.state.psi_free)
     start = prolong(model, fine, a)
     warm = WarmStart(start, None)
-    fine_solution = fine.solve(solution.currents, _carrier(solution, warm))
+    fine_solution = fine.solve(solution.currents, replace(solution, state=warm))
     return compare(solution, fine_solution), fine_solution
 
 
@@ -91,7 +71,65 @@ def _relative(coarse: float, fine: float) -> float:
     return 0.0 if coarse == 0.0 else float(_RICHARDSON * (coarse - fine) / coarse)
 
 
-def _carrier(solution: FieldSolution, warm: WarmStart) -> FieldSolution:
-    from dataclasses import replace
+def indicators(coarse: FeModel, fine: FeModel, a_coarse: np.ndarray, a_fine: np.ndarray, nu: np.ndarray
+               ) -> np.ndarray:
+    """Per coarse triangle, ∫ν|B_h/2 − B_h|² dV over its four children (J), from full nodal A of both.
 
-    return replace(solution, state=warm)
+    `nu` is the fine solution's reluctivity at its quadrature points (nt_fine, nq).
+    """
+    fine_sys = fine.system
+    prolonged = fine_sys.expand(prolong(coarse, fine, a_coarse))[fine_sys.p2.elements]
+    diff = a_fine[fine_sys.p2.elements] - prolonged
+    db = np.matmul(fine_sys.D, diff[:, None, :, None])[..., 0]
+    eta = np.sum(fine_sys.weight * nu * np.einsum("eqk,eqk->eq", db, db), axis=1)
+    return eta.reshape(-1, 4).sum(axis=1)
+
+
+def adapt(model: FeModel, currents, tolerance: float, max_rounds: int = 6, fraction: float = 0.5
+          ) -> tuple[FeModel, FieldSolution]:
+    """Refine `model`'s mesh where the estimator points until every estimated error is below `tolerance`.
+
+    Each round solves at `currents` (A), estimates on the nested finer mesh,
+    and halves the element size on the triangles that carry `fraction` of the
+    indicated error energy (Dörfler marking). Returns the last model and its
+    solution, which carries its estimate.
+    """
+    from .mesh import refine_where
+
+    solution = model.solve(currents)
+    for _ in range(max_rounds + 1):
+        fine = refined_model(model)
+        error, fine_solution = estimate_error(model, solution, fine)
+        solution = _with_error(solution, error)
+        if error.worst <= tolerance:
+            break
+        nu = _reluctivity(fine, fine_solution)
+        eta = indicators(model, fine, model.system.expand(solution.state.psi_free),
+                         fine.system.expand(fine_solution.state.psi_free), nu)
+        order = np.argsort(eta)[::-1]
+        marked = order[: int(np.searchsorted(np.cumsum(eta[order]), fraction * eta.sum())) + 1]
+        area = model.mesh.areas
+        max_area = np.full(len(area), np.inf)
+        max_area[marked] = area[marked] / 4.0
+        mesh = refine_where(model.mesh, np.where(np.isinf(max_area), 2.0 * area.max(), max_area), _MIN_ANGLE)
+        model = model_on_mesh(model.geometry, _materials(model), mesh, model.newton)
+        solution = model.solve(currents)
+    return model, solution
+
+
+_MIN_ANGLE = 28.0
+
+
+def _materials(model: FeModel) -> dict:
+    return dict(zip((m.name for m in model.materials), model.materials, strict=True))
+
+
+def _reluctivity(model: FeModel, solution: FieldSolution) -> np.ndarray:
+    from .fe import FeEnergy
+
+    state = FeEnergy(model).state(solution.state.psi_free, np.zeros(len(model.system.free)))
+    return state.nu
+
+
+def _with_error(solution: FieldSolution, error: DiscretisationError) -> FieldSolution:
+    return replace(solution, error=error)

@@ -27,7 +27,7 @@ from .fields import part_saturation
 from .mesh import Mesh, mesh_geometry
 from .newton import NewtonSettings, flux_linkages, inductance_and_slopes, minimise
 from .p2 import P2System, p2_system
-from .probes import probe_result
+from .probes import ProbeSampler, probe_result, probe_sampler
 from .solution import FieldSolution, MeshFieldMap, SolverInfo
 
 
@@ -79,7 +79,7 @@ class FeState:
         s = energy.system
         self.psi_free = a_free
         a_e = s.expand(a_free)[s.p2.elements]
-        self.b = np.matmul(s.D, a_e[:, None, :, None])[..., 0]  # (nt, nq, 2)
+        self.b = np.einsum("eqkj,ej->eqk", s.D, a_e)  # (nt, nq, 2)
         b2 = np.einsum("eqk,eqk->eq", self.b, self.b)
         self.nu = np.empty_like(b2)
         self.dnu = np.empty_like(b2)
@@ -89,7 +89,7 @@ class FeState:
         self.b2 = b2.ravel()
         self.energy = float(np.sum(s.weight * w))
         self.objective = self.energy - float(np.dot(load, a_free))
-        self.db = np.matmul(self.b[:, :, None, :], s.D)[:, :, 0, :]  # D_qᵀB_q, (nt, nq, 6)
+        self.db = np.einsum("eqk,eqki->eqi", self.b, s.D)  # D_qᵀB_q, (nt, nq, 6)
         self.gradient = s.scatter(np.einsum("eq,eqi->ei", s.weight * self.nu, self.db)) - load
 
 
@@ -136,6 +136,7 @@ class FeModel:
     newton: NewtonSettings
     outer: np.ndarray  # (nt, nq, 36) D_qᵀD_q per quadrature point
     factoriser: Callable[[sp.csc_matrix], object]  # SPD matrix of the system's pattern → factor with .solve
+    samplers: tuple[ProbeSampler, ...]  # one per probe of the geometry
 
     def solve(self, currents: Sequence[float], start: FieldSolution | None = None) -> FieldSolution:
         """Solve at coil currents (A, in the geometry's coil order), warm-started from `start`'s state if given."""
@@ -154,11 +155,12 @@ class FeModel:
                     f"the nonlinear solve did not converge in {result.iterations} Newton iterations "
                     f"(relative residual {result.residual:.2e}); raise solver.max_iterations"
                 )
+            if not result.tangent.fresh:  # the converged Jacobian's factor: one solve for the inductances,
+                result.tangent.refactorise()  # and the next point's preconditioner
             ld, slopes = inductance_and_slopes(self.coil_loads, result.tangent)
         lam = flux_linkages(self.coil_loads, result.psi_free)
         a = self.system.expand(result.psi_free)
-        probes = tuple(probe_result(self.system.p2, a, p, self.material_index, self.materials)
-                       for p in self.geometry.probes)
+        probes = tuple(probe_result(p, a, self.material_index, self.materials) for p in self.samplers)
         info = SolverInfo(backend="fe", grid_shape=(0, 0), unknowns=len(self.system.free),
                           iterations=result.iterations, residual=result.residual,
                           wall_time=time.perf_counter() - t0, converged=result.converged,
@@ -214,7 +216,8 @@ def model_on_mesh(geometry: Geometry, materials: Mapping[str, Material], mesh: M
     loads = tuple(_coil_load(geometry, system, c) for c in geometry.coils)
     outer = np.einsum("eqki,eqkj->eqij", system.D, system.D).reshape(len(mesh.triangles), -1, 36)
     return FeModel(geometry, mesh, system, tuple(materials[n] for n in used), material_index, loads,
-                   newton, outer, factoriser(system.pattern))
+                   newton, outer, factoriser(system.pattern),
+                   tuple(probe_sampler(system.p2, p) for p in geometry.probes))
 
 
 def _used_materials(geometry: Geometry) -> tuple[str, ...]:

@@ -5,7 +5,11 @@ triangle (nodes: the three vertices, then the midpoints of edges 01, 12, 20).
 The flux density is B_r = −∂A/∂z, B_z = ∂A/∂r + A/r, so a uniform axial
 field (A = B₀r/2) is represented exactly, and the volume element is
 dV = 2πr·dr·dz. Integrals use the 6-point degree-4 rule of Dunavant
-(exact for r·|∇N|², the stiffness's polynomial part).
+for the coil loads (exact for N·r) and the symmetric 3-point degree-2 rule
+for the energy and its derivatives: degree 2k − 2 = 2 keeps P2's order of
+convergence (Ciarlet's quadrature condition), and halves the work per
+Newton step (the convergence study observes order ≈ 2 for λ and the gap
+means with either rule; they agree to 1e-5 on the finest mesh).
 
 `p2_system` precomputes, per quadrature point q of element e, the 2×6 matrix
 D_eq with B = D_eq·a_e and the weight c_eq = 2π·r·area·w_q, plus the
@@ -21,11 +25,14 @@ import scipy.sparse as sp
 
 from .mesh import Mesh, edge_numbering
 
-# Dunavant's degree-4 rule: barycentric points and weights (weights sum to 1)
+# Dunavant's degree-4 rule (loads): barycentric points and weights (weights sum to 1)
 _A, _B = 0.445948490915965, 0.091576213509771
-_QUAD_L = np.array([[1 - 2 * _A, _A, _A], [_A, 1 - 2 * _A, _A], [_A, _A, 1 - 2 * _A],
+_LOAD_L = np.array([[1 - 2 * _A, _A, _A], [_A, 1 - 2 * _A, _A], [_A, _A, 1 - 2 * _A],
                     [1 - 2 * _B, _B, _B], [_B, 1 - 2 * _B, _B], [_B, _B, 1 - 2 * _B]])
-_QUAD_W = np.array([0.223381589678011] * 3 + [0.109951743655322] * 3)
+_LOAD_W = np.array([0.223381589678011] * 3 + [0.109951743655322] * 3)
+# the interior degree-2 rule (energy): no point on an edge, so none on the axis
+_QUAD_L = np.array([[2 / 3, 1 / 6, 1 / 6], [1 / 6, 2 / 3, 1 / 6], [1 / 6, 1 / 6, 2 / 3]])
+_QUAD_W = np.full(3, 1 / 3)
 
 
 def shape_values(lam: np.ndarray) -> np.ndarray:
@@ -89,7 +96,7 @@ class P2System:
     """Per-quadrature-point field matrices of a P2 mesh and the sparse scatter of element blocks."""
 
     p2: P2Mesh
-    D: np.ndarray  # (nt, nq, 2, 6): (B_r, B_z) = D·a_e, 1/m
+    D: np.ndarray  # (nt, nq, 2, 6): (B_r, B_z) = D·a_e at the energy rule's points, 1/m
     weight: np.ndarray  # (nt, nq): 2π·r·area·w_q, m³ (the volume each point stands for)
     r_quad: np.ndarray  # (nt, nq) radius of each point, m
     free: np.ndarray  # (n_free,) nodes off the axis and the box
@@ -101,8 +108,10 @@ class P2System:
 
     def load(self, element_density: np.ndarray) -> np.ndarray:
         """Free-node vector ∫N_i·j·2πr dA for a current density j constant per element (A/m², (nt,))."""
-        n = shape_values(_QUAD_L)  # (nq, 6)
-        cell = np.einsum("eq,qi->ei", self.weight * element_density[:, None], n)
+        corners = self.p2.mesh.vertices[self.p2.mesh.triangles]
+        r = np.einsum("qk,ek->eq", _LOAD_L, corners[..., 0])
+        weight = 2.0 * np.pi * r * self.p2.mesh.areas[:, None] * _LOAD_W[None, :]
+        cell = np.einsum("eq,qi->ei", weight * element_density[:, None], shape_values(_LOAD_L))
         return self.scatter(cell)
 
     def scatter(self, element_vectors: np.ndarray) -> np.ndarray:
@@ -158,19 +167,22 @@ def p2_system(mesh: Mesh, box: tuple[float, float, float]) -> P2System:
     return P2System(p2, D, weight, r_q, free, local, keep, slot, pattern, mesh.region)
 
 
-def point_field(p2: P2Mesh, a: np.ndarray, element: np.ndarray, lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(B_r, B_z) in T at points given by their element (m,) and barycentric coordinates (m, 3), from nodal A (n,)."""
+def field_operators(p2: P2Mesh, element: np.ndarray, lam: np.ndarray) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+    """Sparse (m, n) operators from nodal A (n,) to B_r and B_z (T) at m points given by their element (m,)
+    and barycentric coordinates (m, 3)."""
     corners = p2.mesh.vertices[p2.mesh.triangles[element]]
     grads, _ = barycentric_gradients(corners)
     r = np.einsum("mk,mk->m", lam, corners[..., 0])
-    values = shape_values(lam)  # (m, 6)
     grad_n = np.einsum("mik,mkd->mid", shape_gradients_bary(lam), grads)  # (m, 6, 2)
-    a_e = a[p2.elements[element]]  # (m, 6)
-    dadr = np.einsum("mi,mi->m", grad_n[..., 0], a_e)
-    dadz = np.einsum("mi,mi->m", grad_n[..., 1], a_e)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        a_over_r = np.where(r > 0, np.einsum("mi,mi->m", values, a_e) / np.where(r > 0, r, 1.0), dadr)
-    return -dadz, dadr + a_over_r
+    on_axis = r <= 0
+    over_r = shape_values(lam) / np.where(on_axis, 1.0, r)[:, None]
+    over_r[on_axis] = grad_n[on_axis, :, 0]  # A/r → ∂A/∂r on the axis
+    rows = np.repeat(np.arange(len(element)), 6)
+    cols = p2.elements[element].ravel()
+    shape = (len(element), len(p2.nodes))
+    op_r = sp.csr_matrix((-grad_n[..., 1].ravel(), (rows, cols)), shape=shape)
+    op_z = sp.csr_matrix(((grad_n[..., 0] + over_r).ravel(), (rows, cols)), shape=shape)
+    return op_r, op_z
 
 
 def barycentric(p2: P2Mesh, element: np.ndarray, xy: np.ndarray) -> np.ndarray:

@@ -11,12 +11,14 @@ then that quadrature of the piecewise-smooth |H|.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 
 from ..geometry.model import Probe
 from ..materials import Material
-from .p2 import P2Mesh, barycentric, point_field
+from .p2 import P2Mesh, barycentric, field_operators
 from .solution import ProbeResult, SegmentResult
 
 GAUSS_POINTS = 2
@@ -45,10 +47,20 @@ def crossings(p2: P2Mesh, p0: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np
     return hit, lo[hit], hi[hit]
 
 
-def probe_result(
-    p2: P2Mesh, a: np.ndarray, probe: Probe, material_index: np.ndarray, materials: Sequence[Material]
-) -> ProbeResult:
-    """|H| and |B| along `probe` from nodal A (n,); H from each element's own B–H curve."""
+@dataclass(frozen=True)
+class ProbeSampler:
+    """Where a probe samples a mesh, fixed per mesh: points, weights, and per side of the line the sparse
+    operators from nodal A (n,) to (B_r, B_z) at the points, with each point's element."""
+
+    probe: Probe
+    r: np.ndarray  # (m,) m
+    z: np.ndarray  # (m,) m
+    weight: np.ndarray  # (m,) m of probe length each point stands for
+    sides: tuple[tuple[sp.csr_matrix, sp.csr_matrix, np.ndarray], ...]  # (B_r op, B_z op, element) per side
+
+
+def probe_sampler(p2: P2Mesh, probe: Probe) -> ProbeSampler:
+    """Cut `probe` at the mesh's edges and its active segments' ends; Gauss points on each piece (module doc)."""
     vertical = abs(probe.r1 - probe.r0) < 1e-12
     p0 = np.array([probe.r0, probe.z0])
     p1 = np.array([probe.r1, probe.z1])
@@ -62,19 +74,27 @@ def probe_result(
     breaks = np.unique(np.clip(np.concatenate([np.ravel(c) for c in cuts]), 0.0, 1.0))
     breaks = breaks[np.concatenate([[True], np.diff(breaks) > 1e-12])]
     t0, t1 = breaks[:-1], breaks[1:]
-    t = (0.5 * (t0 + t1))[:, None] + 0.5 * (t1 - t0)[:, None] * _GL_X[None, :]
-    weight = (0.5 * (t1 - t0))[:, None] * _GL_W[None, :] * probe.length
-    t, weight = t.ravel(), weight.ravel()
+    t = ((0.5 * (t0 + t1))[:, None] + 0.5 * (t1 - t0)[:, None] * _GL_X[None, :]).ravel()
+    weight = ((0.5 * (t1 - t0))[:, None] * _GL_W[None, :] * probe.length).ravel()
     xy = p0[None, :] + t[:, None] * d[None, :]
     normal = np.array([-d[1], d[0]]) / np.hypot(*d)
-    br = np.zeros(len(t))
-    bz = np.zeros(len(t))
-    h = np.zeros(len(t))
+    mid = np.repeat(0.5 * (t0 + t1), GAUSS_POINTS)
+    sides = []
     for side in (-1.0, 1.0):
-        mid = np.repeat(0.5 * (t0 + t1), GAUSS_POINTS)
-        element = _side_elements(p2, elements, t_in, t_out, mid, p0, d, side * normal)
-        lam = barycentric(p2, element, xy)
-        r_s, z_s = point_field(p2, a, element, lam)
+        element = _side_elements(p2, elements, t_in, t_out, mid, p0, side * normal)
+        sides.append((*field_operators(p2, element, barycentric(p2, element, xy)), element))
+    return ProbeSampler(probe, xy[:, 0], xy[:, 1], weight, tuple(sides))
+
+
+def probe_result(sampler: ProbeSampler, a: np.ndarray, material_index: np.ndarray,
+                 materials: Sequence[Material]) -> ProbeResult:
+    """|H| and |B| along the sampler's probe from nodal A (n,); H from each element's own B–H curve,
+    each side of the line weighted ½ (they are one element where the line crosses an element's inside)."""
+    br = np.zeros(len(sampler.r))
+    bz = np.zeros(len(sampler.r))
+    h = np.zeros(len(sampler.r))
+    for op_r, op_z, element in sampler.sides:
+        r_s, z_s = op_r @ a, op_z @ a
         b_s = np.hypot(r_s, z_s)
         mat = material_index[element]
         h_s = np.empty_like(b_s)
@@ -84,29 +104,19 @@ def probe_result(
         br += 0.5 * r_s
         bz += 0.5 * z_s
         h += 0.5 * h_s
-    b = np.hypot(br, bz)
-    mean_h = float(np.sum(weight * h) / np.sum(weight))
-    z = xy[:, 1]
+    weight, z = sampler.weight, sampler.z
     segments = []
-    for z0, z1 in probe.active:
+    for z0, z1 in sampler.probe.active:
         sel = (z >= min(z0, z1)) & (z <= max(z0, z1))
         if np.any(sel):
             segments.append(SegmentResult(z0, z1, float(np.sum(weight[sel] * h[sel]) / np.sum(weight[sel]))))
-    return ProbeResult(name=probe.name, r=xy[:, 0], z=z, weight=weight, h=h, b=b, br=br, bz=bz, mean_h=mean_h,
-                       segments=tuple(segments))
+    return ProbeResult(name=sampler.probe.name, r=sampler.r, z=z, weight=weight, h=h, b=np.hypot(br, bz), br=br,
+                       bz=bz, mean_h=float(np.sum(weight * h) / np.sum(weight)), segments=tuple(segments))
 
 
-def _side_elements(p2: P2Mesh, elements, t_in, t_out, t_mid, p0, d, offset) -> np.ndarray:
+def _side_elements(p2: P2Mesh, elements, t_in, t_out, t_mid, p0, offset) -> np.ndarray:
     """For each parameter t_mid, the crossed element holding the point just beside the line, toward `offset`."""
     holds = (t_in[None, :] <= t_mid[:, None]) & (t_out[None, :] >= t_mid[:, None])  # (m, k)
     centroid = p2.mesh.vertices[p2.mesh.triangles[elements]].mean(axis=1)
-    side = (centroid - p0[None, :]) @ offset  # which side of the line each candidate lies
-    choice = np.empty(len(t_mid), dtype=np.int64)
-    for i in range(len(t_mid)):
-        cand = np.flatnonzero(holds[i])
-        if len(cand) == 1:
-            choice[i] = elements[cand[0]]
-            continue
-        best = cand[np.argmax(side[cand])]
-        choice[i] = elements[best]
-    return choice
+    side = (centroid - p0[None, :]) @ offset  # how far toward `offset` each candidate lies
+    return elements[np.argmax(np.where(holds, side[None, :], -np.inf), axis=1)]

@@ -43,12 +43,18 @@ def summary(geometry: Geometry, solution: FieldSolution) -> dict[str, Any]:
         winding_area = sum(geometry.visible(w.region).area for w in coil.windings)  # what later regions leave
         figures["current_density_winding_A_mm2"] = coil.turns * abs(figures["current_A"]) / winding_area * MM2
         coils[coil.name] = figures
+    error = solution.error
+    if error is not None:
+        for k, name in enumerate(coils):
+            coils[name]["flux_linkage_error_rel"] = error.flux_linkage[k]
     gap = {}
-    for p in solution.probes:
+    for i, p in enumerate(solution.probes):
         gap[p.name] = {
             "mean_H_Apm": p.mean_h,
             "active_segments": [
-                {"z0_mm": s.z0 * 1e3, "z1_mm": s.z1 * 1e3, "mean_H_Apm": s.mean_h} for s in p.segments
+                {"z0_mm": s.z0 * 1e3, "z1_mm": s.z1 * 1e3, "mean_H_Apm": s.mean_h}
+                | ({} if error is None else {"mean_H_error_rel": error.segments[i][j]})
+                for j, s in enumerate(p.segments)
             ],
             "profile": {
                 "r_mm": (p.r * 1e3).tolist(),
@@ -57,6 +63,8 @@ def summary(geometry: Geometry, solution: FieldSolution) -> dict[str, Any]:
                 "B_T": p.b.tolist(),
             },
         }
+        if error is not None:
+            gap[p.name]["mean_H_error_rel"] = error.probe_mean[i]
     saturation = {
         s.region: {
             "material": s.material,
@@ -85,6 +93,7 @@ def summary(geometry: Geometry, solution: FieldSolution) -> dict[str, Any]:
         "solver": {
             "backend": info.backend,
             "grid_nodes": list(info.grid_shape),
+            "mesh_triangles": info.elements,
             "unknowns": info.unknowns,
             "newton_iterations": info.iterations,
             "residual": info.residual,
@@ -100,10 +109,11 @@ def summary_text(data: dict[str, Any]) -> str:
     lines.append("")
     lines.append("gap field")
     for name, g in data["gap"].items():
-        lines.append(f"  probe {name}: mean |H| = {g['mean_H_Apm'] / 1e3:8.2f} kA/m")
+        lines.append(f"  probe {name}: mean |H| = {g['mean_H_Apm'] / 1e3:8.2f} kA/m{_error(g)}")
         for s in g["active_segments"]:
             lines.append(
                 f"    active z {s['z0_mm']:7.2f} … {s['z1_mm']:7.2f} mm: mean |H| = {s['mean_H_Apm'] / 1e3:8.2f} kA/m"
+                f"{_error(s)}"
             )
     lines.append("")
     lines.append("coils               I (A)   λ (Wb-t)  L_sec (H)  L_inc (H)   R (Ω)  L/R (ms)  J (A/mm²)  P (W)")
@@ -113,6 +123,8 @@ def summary_text(data: dict[str, Any]) -> str:
             f"  {c['inductance_incremental_H']:9.4f}  {c['resistance_ohm']:6.3f}  {c['time_constant_s'] * 1e3:8.2f}"
             f"  {c['current_density_wire_A_mm2']:9.2f}  {c['power_W']:6.2f}"
         )
+        if "flux_linkage_error_rel" in c:
+            lines.append(f"  {'':<16} λ{_error(c, 'flux_linkage_error_rel')}")
         if c["supply_voltage_V"] is not None:
             lines.append(f"  {'':<16} supply {c['supply_voltage_V']:g} V → steady {c['steady_current_A']:.4f} A")
     lines.append("")
@@ -125,9 +137,18 @@ def summary_text(data: dict[str, Any]) -> str:
         )
     sv = data["solver"]
     lines.append("")
+    where = (f"mesh of {sv['mesh_triangles']} P2 triangles" if sv.get("mesh_triangles")
+             else f"grid {sv['grid_nodes'][0]}×{sv['grid_nodes'][1]} nodes")
     lines.append(
-        f"solver {sv['backend']}: grid {sv['grid_nodes'][0]}×{sv['grid_nodes'][1]} nodes, "
+        f"solver {sv['backend']}: {where}, "
         f"{sv['unknowns']} unknowns, {sv['newton_iterations']} Newton iterations, "
         f"residual {sv['residual']:.1e}, {sv['wall_time_s'] * 1e3:.0f} ms"
     )
     return "\n".join(lines)
+
+
+def _error(figures: dict, key: str = "mean_H_error_rel") -> str:
+    """" (±0.02 % discretisation)" from a figure's estimated relative error, or "" when none was estimated."""
+    if key not in figures:
+        return ""
+    return f" (±{abs(figures[key]) * 100:.2g} % discretisation)"

@@ -109,6 +109,25 @@ class MeshFieldMap:
 
 
 @dataclass(frozen=True)
+class DiscretisationError:
+    """Estimated relative discretisation errors (answer − converged, as fractions of the answer).
+
+    `probe_mean[k]` for probe k's mean |H|, `segments[k][j]` for its j-th active
+    segment, `flux_linkage[c]` for coil c. Zero where the figure itself is zero.
+    """
+
+    probe_mean: tuple[float, ...]
+    segments: tuple[tuple[float, ...], ...]
+    flux_linkage: tuple[float, ...]
+
+    @property
+    def worst(self) -> float:
+        """The largest relative error of any figure (magnitude)."""
+        values = [*self.probe_mean, *(v for seg in self.segments for v in seg), *self.flux_linkage]
+        return max((abs(v) for v in values), default=0.0)
+
+
+@dataclass(frozen=True)
 class FieldSolution:
     """Magnetostatic solution at one set of coil currents.
 
@@ -128,6 +147,7 @@ class FieldSolution:
     solver: SolverInfo
     field: FieldMap | MeshFieldMap | None = None
     state: object | None = None  # backend state for warm starts (fd: `WarmStart`)
+    error: DiscretisationError | None = None  # estimated discretisation error, where it was estimated
 
     @property
     def inductance_secant(self) -> np.ndarray:

@@ -90,7 +90,7 @@ def _draw_mesh_field(ax, fm: MeshFieldMap, geometry: Geometry, mesh: bool):
     """Smooth |B| and the flux lines of a P2 mesh solution, optionally its triangles; returns the colour image."""
     r_mm, z_mm = fm.nodes[:, 0] * 1e3, fm.nodes[:, 1] * 1e3
     device = fm.region >= 0  # the scale follows the valve, not the air box around it
-    vmax = _colour_limit(fm.b[device], np.repeat(_areas(fm.nodes, fm.triangles[device]), 6))
+    vmax = _colour_limit(fm.b[device], np.repeat(_areas(fm.nodes, fm.triangles[device]), fm.b.shape[1]))
     visible = [poly for _region, poly in geometry.effective_polygons()]
     for k in np.unique(fm.region):  # background (−1) first: the regions are drawn over it, clipped
         nodes, sub, values = _region_node_field(fm, k)

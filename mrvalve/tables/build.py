@@ -38,7 +38,7 @@ def build_table(
     axes: tuple[np.ndarray, ...] | None = None,
     warm: bool = True,
     progress: Callable[[int, int], None] | None = None,
-    backend: str = "fd",
+    backend: str | None = None,
 ) -> Table:
     """Solve every point of the current grid, each warm-started from its neighbour.
 
@@ -67,7 +67,7 @@ def build_table(
             previous = sol
             if progress:
                 progress(done, len(order))
-    meta = _meta(design, backend)
+    meta = _meta(design, backend or design.settings.backend)
     return Table(names, tuple(np.asarray(a, dtype=float) for a in axes),
                  {c.name: c.resistance for c in coils}, quantities, profiles, meta)
 
@@ -113,3 +113,38 @@ def bh_repairs(design: Design) -> dict[str, list[dict]]:
     used = dict.fromkeys([design.geometry.background, *(r.material for r in design.geometry.regions)])
     return {name: [r.as_dict() for r in design.materials[name].bh_repairs]
             for name in used if design.materials[name].bh_repairs}
+
+
+def with_error_estimate(design: Design, table: Table, backend: str | None = None) -> Table:
+    """`table` with the fe backend's estimated discretisation errors at its largest currents in its meta.
+
+    meta["discretisation_error"] holds, at the grid's last corner (every coil at its axis' end),
+    the relative error of each probe mean, active segment and flux linkage; other backends: unchanged.
+    """
+    from dataclasses import replace
+
+    from ..solve import estimate_at
+
+    if (backend or design.settings.backend) != "fe":
+        return table
+    currents = [float(a[-1]) for a in table.axes]
+    error = estimate_at(design, currents)
+    if error is None:
+        return table
+    coils = [c.name for c in design.geometry.coils]
+    entry = {"currents_A": dict(zip(coils, currents, strict=True)),
+             "flux_linkage": dict(zip(coils, error.flux_linkage, strict=True))}
+    for k, probe in enumerate(design.geometry.probes):
+        entry[f"{probe.name}.mean_H"] = error.probe_mean[k]
+        for j, value in enumerate(error.segments[k]):
+            entry[f"{probe.name}.active_H[{j}]"] = value
+    return replace(table, meta={**table.meta, "discretisation_error": entry})
+
+
+def error_line(entry: dict) -> str:
+    """One line of a table's estimated discretisation errors (meta["discretisation_error"])."""
+    at = ", ".join(f"{name} {amps:g} A" for name, amps in entry["currents_A"].items())
+    parts = [f"{key} ±{abs(value) * 100:.2g} %" for key, value in entry.items() if key not in ("currents_A",
+                                                                                                "flux_linkage")]
+    parts += [f"λ {name} ±{abs(value) * 100:.2g} %" for name, value in entry["flux_linkage"].items()]
+    return f"estimated discretisation error at {at}: " + ", ".join(parts)
