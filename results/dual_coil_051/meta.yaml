@@ -34,20 +34,67 @@ config:
     fill: 0.75
     supply:
       voltage: 12
-config_hash: ab1a9d4a0316b88fc42451f147670b0bf0422c1e0d5558a45427820aa4c06de4
+  fluid:
+    yield_stress:
+      model: carlson
+      phi: 0.32
+      saturate_at: 40000
+  hydraulics:
+    model: bingham
+    c: yang
+    flow_lps:
+      min: 0
+      max: 0.5
+      steps: 26
+    blocking_flow_lps: 0.005
+    response_flow_lps: 0.2
+  requirements:
+  - kind: response_t95
+    coil: small
+    max_ms: 30
+  - kind: gap_field
+    state: all
+    min_kApm: 220
+  - kind: power
+    state: all
+    max_W: 40
+  - kind: envelope
+    max_radius_mm: 50
+config_hash: 0b55384f21e5ed3009a325c914540aecc4db276b6e014785ee61dba04f8fad29
 magnetics_hash: a959bd831fa3502fd01e3dfa4af7b281f85c16c1669bf13bba1aab37d9a465a4
 config_source: configs/dual_coil_051.yaml
-backend: fd
+backend: fe
 solver_settings:
+  backend: fe
   grid:
     h_max: 0.001
     h_far: 0.008
     min_cells: 3
     growth: 1.4
+    max_cells: 400000
+  mesh:
+    h_max: 0.006
+    h_far: 0.03
+    across: 1.5
+    h_corner: 0.0002
+    grading: 0.7
+    min_angle: 28.0
+    max_elements: 400000
   newton:
     tolerance: 1.0e-07
     step_tolerance: 1.0e-08
     stall_step_tolerance: 1.0e-06
     max_iterations: 60
+  tolerance: null
 mrvalve_version: 0.1.0
-date: '2026-12-13T02:53:21+00:00'
+date: '2026-12-23T15:37:30+00:00'
+discretisation_error:
+  currents_A:
+    small: 0.5918831597290805
+    large: 1.2322976376011383
+  flux_linkage:
+    small: -0.00021172846144994588
+    large: -0.00021086165428255412
+  gap.mean_H: 0.00016098544032174377
+  gap.active_H[0]: 0.00013048150758740212
+  gap.active_H[1]: 0.00016512306959670146

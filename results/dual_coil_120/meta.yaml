@@ -35,20 +35,67 @@ config:
     fill: 0.75
     supply:
       voltage: 12
-config_hash: c541d67124dc383a0b134e416d279d0e7719c1b4e3a74622bcc735fbbd337106
+  fluid:
+    yield_stress:
+      model: carlson
+      phi: 0.32
+      saturate_at: 40000
+  hydraulics:
+    model: bingham
+    c: yang
+    flow_lps:
+      min: 0
+      max: 0.5
+      steps: 26
+    blocking_flow_lps: 0.005
+    response_flow_lps: 0.2
+  requirements:
+  - kind: response_t95
+    coil: small
+    max_ms: 30
+  - kind: gap_field
+    state: all
+    min_kApm: 220
+  - kind: power
+    state: all
+    max_W: 40
+  - kind: envelope
+    max_radius_mm: 50
+config_hash: b6568ff13a8e941e1ff3cd139a365500b20cc43c77386e3ddc06642d4f6236de
 magnetics_hash: 3aa26915016b9467de1779ac7976a73746854bfb92a32db70c436216a2a2fe5b
 config_source: configs/dual_coil_120.yaml
-backend: fd
+backend: fe
 solver_settings:
+  backend: fe
   grid:
     h_max: 0.001
     h_far: 0.008
     min_cells: 3
     growth: 1.4
+    max_cells: 400000
+  mesh:
+    h_max: 0.006
+    h_far: 0.03
+    across: 1.5
+    h_corner: 0.0002
+    grading: 0.7
+    min_angle: 28.0
+    max_elements: 400000
   newton:
     tolerance: 1.0e-07
     step_tolerance: 1.0e-08
     stall_step_tolerance: 1.0e-06
     max_iterations: 60
+  tolerance: null
 mrvalve_version: 0.1.0
-date: '2026-12-13T02:53:27+00:00'
+date: '2026-12-23T15:37:35+00:00'
+discretisation_error:
+  currents_A:
+    small: 0.5918831597290805
+    large: 1.2322976376011383
+  flux_linkage:
+    small: -0.0003568623891156199
+    large: -0.0003549471163913763
+  gap.mean_H: -0.0003358200991705821
+  gap.active_H[0]: -0.00018836947614788178
+  gap.active_H[1]: -0.0001108465095275199

@@ -27,20 +27,53 @@ config:
     fill: 0.7
     supply:
       voltage: 13.94
-config_hash: b42a17df6ad5c6cd7ee0f4f587ad119624b228a300186ab3a5f92501688fdeee
+  fluid:
+    yield_stress:
+      model: carlson
+      phi: 0.32
+      saturate_at: 40000
+  hydraulics:
+    model: bingham
+    c: yang
+    flow_lps:
+      min: 0
+      max: 0.5
+      steps: 26
+    blocking_flow_lps: 0.005
+    response_flow_lps: 0.2
+config_hash: 49188ab47f75efbf9e673e8b118d30959b8cd150322886b610a4237a8e96f45a
 magnetics_hash: 140934a9645f830803929c124fdf3968f8c93201318f75f04053eab85ff7b416
 config_source: configs/original_single_coil.yaml
-backend: fd
+backend: fe
 solver_settings:
+  backend: fe
   grid:
     h_max: 0.001
     h_far: 0.008
     min_cells: 3
     growth: 1.4
+    max_cells: 400000
+  mesh:
+    h_max: 0.006
+    h_far: 0.03
+    across: 1.5
+    h_corner: 0.0002
+    grading: 0.7
+    min_angle: 28.0
+    max_elements: 400000
   newton:
     tolerance: 1.0e-07
     step_tolerance: 1.0e-08
     stall_step_tolerance: 1.0e-06
     max_iterations: 60
+  tolerance: null
 mrvalve_version: 0.1.0
-date: '2026-12-13T02:52:44+00:00'
+date: '2026-12-23T15:37:37+00:00'
+discretisation_error:
+  currents_A:
+    coil: 2.2033763067639196
+  flux_linkage:
+    coil: -0.00015813222899466412
+  gap.mean_H: 0.0005969320863446513
+  gap.active_H[0]: 0.0007706019319428071
+  gap.active_H[1]: 0.0005826128954945331

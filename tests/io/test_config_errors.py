@@ -667,7 +667,7 @@ def test_cli_bad_config(tmp_path):
         (["--current", "main=abc"], "error: --current 'main=abc': expected COIL=AMPS"),
         (["--current", "main"], "error: --current 'main': expected COIL=AMPS"),
         (["--current", "main=nan"], "error: --current: main: the current must be a finite number of amps"),
-        (["--backend", "getdp"], "error: unknown backend 'getdp'; available: fd, femm"),
+        (["--backend", "getdp"], "error: unknown backend 'getdp'; available: fe, fd, femm"),
     ],
 )
 def test_cli_bad_option(tmp_path, args, phrase):
