@@ -435,10 +435,11 @@ def test_realistic_profile_difference():
 
     table = load_table(REPO / "results" / "dual_coil_051")
     z, h = table.profile("gap", [table.axes[0][-1], table.axes[1][-1]])
-    weights = np.full(z.size, 1e-3)  # the samples are 1 mm cell centres covering the 50 mm gap
+    weights = trapezoid_weights(z)  # the samples crowd toward the pole edges; they span the 50 mm gap
+    assert weights.sum() == pytest.approx(0.05, rel=1e-3)
     annulus = Annulus(gap=0.51e-3, mean_radius=27.265e-3, length=0.05)
     fluid = MRF132.scaled_to_saturate_at(40e3)
-    h_mean = float(np.dot(weights, h)) / 0.05
+    h_mean = float(np.dot(weights, h)) / float(weights.sum())
     assert h_mean == pytest.approx(275e3, rel=0.05)
     profiled = blocking_pressure("bingham", annulus, z, h, fluid, 0.112, c=2.0, weights=weights)
     uniform = blocking_pressure("bingham", annulus, z, np.full(z.size, h_mean), fluid, 0.112, c=2.0, weights=weights)

@@ -1,0 +1,140 @@
+"""Convergence study of the fe backend on valves of different character (slow tier).
+
+Each geometry is solved on its default mesh and on two nested uniform
+refinements (each triangle split into four, h halved each time). From the
+three levels come, per figure (gap mean |H|, each active segment's mean, each
+coil's λ): the observed order p = log2(|Q0 − Q1| / |Q1 − Q2|), the
+Richardson-extrapolated answer Q* = Q2 + (Q2 − Q1)/(2^p − 1) (p clipped to
+[1, 4]), the default mesh's error against Q*, and the estimator's own figure
+(levels 0 and 1 with p = 2) against that error.
+
+Asserted: every default figure within 0.3 % of Q*; λ converging at an order of
+at least 1.2; and the estimate bracketing the true error within a factor of 3
+wherever that error is above 2e-4 (below it the levels may oscillate by as
+much, so the error is not resolved; the estimate must then stay under 0.1 %).
+"""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+import shipped
+import yaml
+
+from mrvalve.design import with_currents
+from mrvalve.io.config import design_from_dict, load_design
+from mrvalve.magnetics.estimate import ASSUMED_ORDER, prolong, refined_model
+from mrvalve.magnetics.fd import WarmStart
+from mrvalve.magnetics.fe import prepare_fe
+
+pytestmark = pytest.mark.slow
+
+DEFAULT_TOLERANCE = 3e-3
+MIN_LAMBDA_ORDER = 1.2
+RESOLVED = 2e-4  # errors below this are at the level where nested levels oscillate (the meshes' own noise)
+
+
+def _dual(**geometry) -> dict:
+    raw = yaml.safe_load((shipped.CONFIGS / "dual_coil_051.yaml").read_text(encoding="utf-8"))
+    raw["geometry"].update(geometry)
+    return raw
+
+
+_CORE_COIL = {  # two grooves wound in opposition; 5 A·100 turns saturate the pole between them
+    "name": "core_coil_opposed",
+    "geometry": {"template": "annular_core_coil", "core_radius": 10, "gap": 0.8, "pole_length": 5,
+                 "groove_width": 6, "groove_depth": 3, "housing_thickness": 5, "stages": 2},
+    "coils": [{"name": "main", "turns": 100, "wire": {"diameter_mm": 0.315}, "current": 5.0}],
+}
+
+_SLANTED = {  # a pot core whose pole faces the gap over a 30° slant
+    "name": "slanted_pole",
+    "geometry": {"background": "air", "box": [80, -80, 80], "regions": [
+        {"name": "core", "material": "en3a", "rect": [0, 12, -15, 15]},
+        {"name": "gap", "material": "mrhccs4_b", "rect": [12, 12.8, -10, 10]},
+        {"name": "pole", "material": "en3a",
+         "polygon": [[12.8, 4], [20, 4], [20, 15], [12, 15], [12, 10], [12.8, 10 - 0.8 * 3**0.5]]},
+        {"name": "pole_low", "material": "en3a",
+         "polygon": [[12.8, -4], [12.8, -10 + 0.8 * 3**0.5], [12, -10], [12, -15], [20, -15], [20, -4]]},
+        {"name": "housing", "material": "en3a", "rect": [20, 24, -15, 15]},
+        {"name": "coil", "material": "copper", "rect": [13.5, 20, -3.5, 3.5]},
+    ]},
+    "coils": [{"name": "coil", "region": "coil", "turns": 150, "wire": {"diameter_mm": 0.4}, "current": 2.5}],
+    "probes": [{"name": "gap", "r": 12.4, "z": [-10, 10]}],
+}
+
+
+def _config(name: str):
+    if name == "dual_coil_housing":
+        return load_design(str(shipped.CONFIGS / "dual_coil_051.yaml"))
+    if name == "single_coil_saturating":
+        return load_design(str(shipped.CONFIGS / "original_single_coil.yaml"))
+    if name == "chamfered_pole":
+        return design_from_dict(_dual(pole_chamfer=0.4))
+    if name == "filleted_pole":
+        return design_from_dict(_dual(pole_fillet=0.5))
+    raw = {"core_coil_opposed": _CORE_COIL, "slanted_pole": _SLANTED}[name]
+    return design_from_dict(copy.deepcopy(raw))
+
+
+GEOMETRIES = ("dual_coil_housing", "single_coil_saturating", "core_coil_opposed", "chamfered_pole",
+              "filleted_pole", "slanted_pole")
+
+
+def _figures(solution) -> dict[str, float]:
+    out = {}
+    for p in solution.probes:
+        out[f"{p.name}.mean_H"] = p.mean_h
+        for k, s in enumerate(p.segments):
+            out[f"{p.name}.active_H[{k}]"] = s.mean_h
+    for name, lam in zip(solution.coil_names, solution.flux_linkage, strict=True):
+        out[f"λ {name}"] = float(lam)
+    return out
+
+
+def _study(design) -> list[dict[str, float]]:
+    """Figures on the default mesh and two nested refinements, each warm-started from the coarser field."""
+    from dataclasses import replace
+
+    currents = with_currents(design, {})
+    model = prepare_fe(design.geometry, design.materials, design.settings)
+    solution = model.solve(currents)
+    levels = [_figures(solution)]
+    for _ in range(2):
+        fine = refined_model(model)
+        start = prolong(model, fine, model.system.expand(solution.state.psi_free))
+        solution = fine.solve(currents, replace(solution, state=WarmStart(start, None)))
+        levels.append(_figures(solution))
+        model = fine
+    return levels
+
+
+@pytest.fixture(scope="module", params=GEOMETRIES)
+def study(request):
+    return request.param, _study(_config(request.param))
+
+
+def test_default_mesh_within_tolerance_with_its_observed_order_and_an_honest_estimate(study):
+    name, levels = study
+    print(f"\n{name}: figure, default, observed order, extrapolated, default error, estimate")
+    for key in levels[0]:
+        q0, q1, q2 = (lev[key] for lev in levels)
+        if q2 == 0.0:
+            continue
+        ratio = abs(q0 - q1) / max(abs(q1 - q2), 1e-300)
+        order = float(np.log2(ratio)) if ratio > 0 else float("nan")
+        p = float(np.clip(order if np.isfinite(order) else ASSUMED_ORDER, 1.0, 4.0))
+        converged = q2 + (q2 - q1) / (2.0**p - 1.0)
+        error = q0 / converged - 1.0
+        estimate = 2.0**ASSUMED_ORDER / (2.0**ASSUMED_ORDER - 1.0) * (q0 - q1) / q0
+        print(f"  {key:18s} {q0:14.6g}  p = {order:5.2f}  Q* = {converged:14.6g}  error {error * 100:+.4f} %"
+              f"  estimate {estimate * 100:+.4f} %")
+        assert abs(error) < DEFAULT_TOLERANCE, (name, key, error)
+        if key.startswith("λ"):
+            assert order >= MIN_LAMBDA_ORDER, (name, key, order)
+        if abs(error) > RESOLVED:
+            assert 1 / 3 <= abs(estimate) / abs(error) <= 3, (name, key, error, estimate)
+        else:
+            assert abs(estimate) < 1e-3, (name, key, error, estimate)
