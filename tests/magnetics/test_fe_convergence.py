@@ -16,15 +16,12 @@ much, so the error is not resolved; the estimate must then stay under 0.1 %).
 
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 import pytest
 import shipped
-import yaml
 
 from mrvalve.design import with_currents
-from mrvalve.io.config import design_from_dict, load_design
+from mrvalve.io.config import load_design
 from mrvalve.magnetics.estimate import ASSUMED_ORDER, prolong, refined_model
 from mrvalve.magnetics.fd import WarmStart
 from mrvalve.magnetics.fe import prepare_fe
@@ -36,51 +33,12 @@ MIN_LAMBDA_ORDER = 1.2
 RESOLVED = 2e-4  # errors below this are at the level where nested levels oscillate (the meshes' own noise)
 
 
-def _dual(**geometry) -> dict:
-    raw = yaml.safe_load((shipped.CONFIGS / "dual_coil_051.yaml").read_text(encoding="utf-8"))
-    raw["geometry"].update(geometry)
-    return raw
-
-
-_CORE_COIL = {  # two grooves wound in opposition; 5 A·100 turns saturate the pole between them
-    "name": "core_coil_opposed",
-    "geometry": {"template": "annular_core_coil", "core_radius": 10, "gap": 0.8, "pole_length": 5,
-                 "groove_width": 6, "groove_depth": 3, "housing_thickness": 5, "stages": 2},
-    "coils": [{"name": "main", "turns": 100, "wire": {"diameter_mm": 0.315}, "current": 5.0}],
+STUDY = {  # valve → config: in words, the module doc of each config file
+    "dual_coil_housing": shipped.CONFIGS / "dual_coil_051.yaml",
+    "single_coil_saturating": shipped.CONFIGS / "original_single_coil.yaml",
+    **{p.stem: p for p in sorted((shipped.CONFIGS / "study").glob("*.yaml"))},
 }
-
-_SLANTED = {  # a pot core whose pole faces the gap over a 30° slant
-    "name": "slanted_pole",
-    "geometry": {"background": "air", "box": [80, -80, 80], "regions": [
-        {"name": "core", "material": "en3a", "rect": [0, 12, -15, 15]},
-        {"name": "gap", "material": "mrhccs4_b", "rect": [12, 12.8, -10, 10]},
-        {"name": "pole", "material": "en3a",
-         "polygon": [[12.8, 4], [20, 4], [20, 15], [12, 15], [12, 10], [12.8, 10 - 0.8 * 3**0.5]]},
-        {"name": "pole_low", "material": "en3a",
-         "polygon": [[12.8, -4], [12.8, -10 + 0.8 * 3**0.5], [12, -10], [12, -15], [20, -15], [20, -4]]},
-        {"name": "housing", "material": "en3a", "rect": [20, 24, -15, 15]},
-        {"name": "coil", "material": "copper", "rect": [13.5, 20, -3.5, 3.5]},
-    ]},
-    "coils": [{"name": "coil", "region": "coil", "turns": 150, "wire": {"diameter_mm": 0.4}, "current": 2.5}],
-    "probes": [{"name": "gap", "r": 12.4, "z": [-10, 10]}],
-}
-
-
-def _config(name: str):
-    if name == "dual_coil_housing":
-        return load_design(str(shipped.CONFIGS / "dual_coil_051.yaml"))
-    if name == "single_coil_saturating":
-        return load_design(str(shipped.CONFIGS / "original_single_coil.yaml"))
-    if name == "chamfered_pole":
-        return design_from_dict(_dual(pole_chamfer=0.4))
-    if name == "filleted_pole":
-        return design_from_dict(_dual(pole_fillet=0.5))
-    raw = {"core_coil_opposed": _CORE_COIL, "slanted_pole": _SLANTED}[name]
-    return design_from_dict(copy.deepcopy(raw))
-
-
-GEOMETRIES = ("dual_coil_housing", "single_coil_saturating", "core_coil_opposed", "chamfered_pole",
-              "filleted_pole", "slanted_pole")
+GEOMETRIES = tuple(STUDY)
 
 
 def _figures(solution) -> dict[str, float]:
@@ -113,7 +71,7 @@ def _study(design) -> list[dict[str, float]]:
 
 @pytest.fixture(scope="module", params=GEOMETRIES)
 def study(request):
-    return request.param, _study(_config(request.param))
+    return request.param, _study(load_design(str(STUDY[request.param])))
 
 
 def test_default_mesh_within_tolerance_with_its_observed_order_and_an_honest_estimate(study):
