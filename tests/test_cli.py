@@ -126,12 +126,15 @@ def test_a_grid_far_too_large_is_refused_before_solving(tmp_path):
     cfg = tmp_path / "huge.yaml"
     cfg.write_text(yaml.safe_dump(raw))
     line = one_error_line(run("solve", cfg))
+    assert "triangles" in line and "solver.max_elements" in line and "s per nonlinear solve" in line
+    line = one_error_line(run("solve", cfg, "--backend", "fd"))
     assert "cells" in line and "solver.max_cells" in line and "s per nonlinear solve" in line
     raw["geometry"]["core_radius"] = 27.01
-    raw["solver"] = {"max_cells": 1000}
+    raw["solver"] = {"max_cells": 1000, "max_elements": 1000}
     small = tmp_path / "small.yaml"
     small.write_text(yaml.safe_dump(raw))
-    assert "max_cells = 1000" in one_error_line(run("solve", small))
+    assert "max_elements = 1000" in one_error_line(run("solve", small))
+    assert "max_cells = 1000" in one_error_line(run("solve", small, "--backend", "fd"))
 
 
 def test_piped_progress_prints_plain_lines(tmp_path):

@@ -18,6 +18,7 @@ triangle of the local size.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Collection
 from dataclasses import dataclass, replace
 
@@ -25,7 +26,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, box
 
-from ..errors import MrvalveError
+from ..errors import MrvalveError, MrvalveWarning
 from ..geometry.model import Geometry
 
 CORNER_TURN = np.radians(6.0)  # an outline vertex turning more than this is a corner (arc polylines turn ≤ 5°)
@@ -78,6 +79,7 @@ def mesh_geometry(geometry: Geometry, magnetic: Collection[str] = (), settings: 
     settings = settings or MeshSettings()
     vertices, segments = _planar_graph(geometry)
     size = _SizeField(geometry, vertices, segments, settings, magnetic)
+    check_size(estimated_triangles(geometry, size), settings)
     vertices, segments = _divide_segments(vertices, segments, size)
     seeds = _region_seeds(geometry, size)
     quality = f"pq{settings.min_angle:g}Aa"
@@ -86,9 +88,7 @@ def mesh_geometry(geometry: Geometry, magnetic: Collection[str] = (), settings: 
         target = _equilateral_area(size(out["vertices"][out["triangles"]].mean(axis=1)))
         if np.all(_areas(out) <= 1.05 * target):
             break
-        _check_count(len(out["triangles"]), settings)
         out = triangle.triangulate({**out, "triangle_max_area": target}, f"rpq{settings.min_angle:g}Aa")
-    _check_count(len(out["triangles"]), settings)
     return _from_triangle(out)
 
 
@@ -136,10 +136,39 @@ def edge_numbering(triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return unique, inverse.reshape(3, -1).T
 
 
-def _check_count(n: int, settings: MeshSettings) -> None:
-    if n > settings.max_elements:
-        raise MrvalveError(f"the mesh would have more than {settings.max_elements} triangles (solver.max_elements); "
-                           "check the geometry's dimensions (mm), or coarsen solver.h_max / h_corner")
+# one nonlinear solve of the dual-coil valve (3 900 P2 triangles, 9 Newton steps) takes about 0.1 s on the
+# 2-core reference machine, growing about as the triangle count to the power 1.2 (benchmarks/bench_solve.py)
+_REFERENCE_TRIANGLES, _REFERENCE_SECONDS, _SCALING = 3_900, 0.1, 1.2
+SLOW_SOLVE = 10.0  # s: an estimate above this is announced before meshing
+
+
+def solve_seconds(triangles: int) -> float:
+    """Rough wall time (s) of one cold nonlinear solve on a mesh of `triangles` P2 triangles."""
+    return _REFERENCE_SECONDS * (triangles / _REFERENCE_TRIANGLES) ** _SCALING
+
+
+def estimated_triangles(geometry: Geometry, size) -> int:
+    """Triangles the size field asks for over the box: Σ cell area / equilateral area on a 160 × 160 sampling,
+    times the 1.9 more that Triangle's quality mesh of the shipped valves has (an estimate, for the size check)."""
+    r_max, z_min, z_max = geometry.box
+    r = np.linspace(0.0, r_max, 161)
+    z = np.linspace(z_min, z_max, 161)
+    rc, zc = np.meshgrid(0.5 * (r[1:] + r[:-1]), 0.5 * (z[1:] + z[:-1]))
+    h = size(np.column_stack([rc.ravel(), zc.ravel()]))
+    cell = (r[1] - r[0]) * (z[1] - z[0])
+    return int(1.9 * np.sum(cell / _equilateral_area(h)))
+
+
+def check_size(triangles: int, settings: MeshSettings) -> None:
+    """Refuse a mesh above `settings.max_elements` before meshing; warn when one solve will be slow."""
+    estimate = solve_seconds(triangles)
+    size = f"about {triangles} triangles (about {estimate:.0f} s per nonlinear solve)"
+    if triangles > settings.max_elements:
+        raise MrvalveError(f"the mesh would have {size}, above solver.max_elements = {settings.max_elements}; "
+                           "check the geometry's dimensions (mm), or coarsen solver.h_max / h_corner, "
+                           "or raise solver.max_elements")
+    if estimate > SLOW_SOLVE:
+        warnings.warn(f"large mesh: {size}", MrvalveWarning, stacklevel=4)
 
 
 def _areas(out: dict) -> np.ndarray:

@@ -80,7 +80,7 @@ def test_files_round_trip_and_drift_is_named(built, tmp_path):
     header = (tmp_path / "table.csv").read_text().splitlines()[0]
     assert header.startswith("I_small_A,I_large_A,")
     meta = yaml.safe_load((tmp_path / "meta.yaml").read_text())
-    assert meta["config_hash"] == design.config_hash and meta["backend"] == "fd" and "date" in meta
+    assert meta["config_hash"] == design.config_hash and meta["backend"] == "fe" and "date" in meta
     assert meta["magnetics_hash"] == design.magnetics_hash
 
     data = json.loads((tmp_path / "table.json").read_text())
