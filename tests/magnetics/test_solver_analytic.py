@@ -126,9 +126,9 @@ def _pot_core_material(spec: dict, amps: float):
     return solve_design(design_from_dict(raw))
 
 
-def test_linear_energy_equals_half_sum_lambda_i():
-    """Linear two-coil valve: ½ΣλI equals ∫B²/(2μ)dV by an independent 3×3 Gauss quadrature of B (0.5 %)."""
-    raw = {
+def _linear_two_coil() -> dict:
+    """A two-coil valve of linear steel (μr 1000) and fluid (μr 5)."""
+    return {
         "name": "lin",
         "materials": {"lin_steel": {"mu_r": 1000, "kind": "steel"}, "lin_fluid": {"mu_r": 5, "kind": "fluid"}},
         "geometry": {
@@ -142,7 +142,11 @@ def test_linear_energy_equals_half_sum_lambda_i():
             {"name": "b", "turns": 350, "wire": {"diameter_mm": 0.4}, "current": -0.4},
         ],
     }
-    design = design_from_dict(raw)
+
+
+def test_linear_energy_equals_half_sum_lambda_i():
+    """Linear two-coil valve: ½ΣλI equals ∫B²/(2μ)dV by an independent 3×3 Gauss quadrature of B (0.5 %)."""
+    design = design_from_dict(_linear_two_coil())
     model = prepare(design.geometry, design.materials, design.settings)
     sol = model.solve([0.6, -0.4])
     half_sum = 0.5 * float(np.dot(sol.flux_linkage, sol.currents))
@@ -180,3 +184,43 @@ def test_incremental_inductance_matches_finite_difference():
     lam_lo = model.solve([i0 - di]).flux_linkage[0]
     fd = (lam_hi - lam_lo) / (2 * di)
     assert sol.inductance_incremental[0, 0] == pytest.approx(fd, rel=0.005)
+
+
+def test_fe_linear_energy_equals_half_sum_lambda_i():
+    """fe on the linear two-coil valve: ½ΣλI equals the solver's energy (the discrete identity) and
+    ∫B²/(2μ)dV integrated independently with the 6-point degree-4 rule on every triangle (0.1 %)."""
+    from mrvalve.magnetics.fe import prepare_fe
+    from mrvalve.magnetics.p2 import _LOAD_L, _LOAD_W, field_operators
+
+    design = design_from_dict(_linear_two_coil())
+    model = prepare_fe(design.geometry, design.materials, design.settings)
+    sol = model.solve([0.6, -0.4])
+    half_sum = 0.5 * float(np.dot(sol.flux_linkage, sol.currents))
+    assert sol.energy == pytest.approx(half_sum, rel=1e-7)
+    nt = len(model.mesh.triangles)
+    element = np.repeat(np.arange(nt), len(_LOAD_W))
+    lam = np.tile(_LOAD_L, (nt, 1))
+    op_r, op_z = field_operators(model.system.p2, element, lam)
+    a = sol.field.a
+    b2 = (op_r @ a) ** 2 + (op_z @ a) ** 2
+    corners = model.mesh.vertices[model.mesh.triangles[element]]
+    r = np.einsum("mk,mk->m", lam, corners[..., 0])
+    nu = np.array([m.reluctivity(np.zeros(1))[0][0] for m in model.materials])[model.material_index[element]]
+    dv = 2 * np.pi * r * np.repeat(model.mesh.areas, len(_LOAD_W)) * np.tile(_LOAD_W, nt)
+    assert float(np.sum(0.5 * nu * b2 * dv)) == pytest.approx(half_sum, rel=1e-3)
+    ld = sol.inductance_incremental
+    assert ld[0, 1] == pytest.approx(ld[1, 0], rel=1e-6)
+
+
+def test_fe_incremental_inductance_matches_finite_difference():
+    """fe: dλ/dI from the converged Jacobian equals a central difference of λ(I) on the saturated valve (0.5 %)."""
+    from mrvalve.io.config import load_design
+    from mrvalve.magnetics.fe import prepare_fe
+
+    design = load_design(str(shipped.CONFIGS / "original_single_coil.yaml"))
+    model = prepare_fe(design.geometry, design.materials, design.settings)
+    i0, di = 1.5, 0.01
+    sol = model.solve([i0])
+    lam_hi = model.solve([i0 + di]).flux_linkage[0]
+    lam_lo = model.solve([i0 - di]).flux_linkage[0]
+    assert sol.inductance_incremental[0, 0] == pytest.approx((lam_hi - lam_lo) / (2 * di), rel=0.005)
