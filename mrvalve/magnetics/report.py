@@ -137,11 +137,13 @@ def summary_text(data: dict[str, Any]) -> str:
         )
     sv = data["solver"]
     lines.append("")
-    where = (f"mesh of {sv['mesh_triangles']} P2 triangles" if sv.get("mesh_triangles")
+    kind = {"fe": "P2 triangles", "femm": "first-order triangles"}.get(sv["backend"], "triangles")
+    where = (f"mesh of {sv['mesh_triangles']} {kind}" if sv.get("mesh_triangles")
              else f"grid {sv['grid_nodes'][0]}×{sv['grid_nodes'][1]} nodes")
+    steps = "FEMM solves (base and ±1 % currents)" if sv["backend"] == "femm" else "Newton iterations"
     lines.append(
         f"solver {sv['backend']}: {where}, "
-        f"{sv['unknowns']} unknowns, {sv['newton_iterations']} Newton iterations, "
+        f"{sv['unknowns']} unknowns, {sv['newton_iterations']} {steps}, "
         f"residual {sv['residual']:.1e}, {sv['wall_time_s'] * 1e3:.0f} ms"
     )
     return "\n".join(lines)

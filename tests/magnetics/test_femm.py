@@ -27,6 +27,7 @@ from mrvalve.errors import MrvalveError
 from mrvalve.io.config import design_from_dict, load_design
 from mrvalve.magnetics import femm
 from mrvalve.magnetics.fd import prepare
+from mrvalve.magnetics.fe import prepare_fe
 from mrvalve.magnetics.fields import b_at, locate
 from mrvalve.materials import MU0
 from mrvalve.solve import point_solver, solve_design
@@ -658,8 +659,10 @@ def test_runner_reports_a_femm_that_wrote_nothing(dual, fake_femm, monkeypatch):
 
 
 # -- real FEMM, where there is one -----------------------------------------------------------------
+@pytest.mark.slow
 def test_real_femm_agrees_with_the_built_in_solver(dual):
-    """Only where FEMM is installed: the same valve in both backends within 5 %."""
+    """Only where FEMM is installed (xfemm's femmcli here): FEMM's engine and the fe backend within 0.3 % on
+    the gap mean, each active segment's mean and λ (FEMM's ±1 % difference quotient for L_d: 1 %)."""
     try:
         install = femm.find_femm()
     except MrvalveError as exc:
@@ -669,7 +672,9 @@ def test_real_femm_agrees_with_the_built_in_solver(dual):
     currents = with_currents(dual, {})
     got = femm.solve_femm(dual.geometry, dual.materials, currents, grid=dual.settings.grid, timeout_s=900,
                           install=install, options=femm.FemmOptions(boundary="box"))
-    ref = prepare(dual.geometry, dual.materials, dual.settings).solve(currents)
-    assert got.probe("gap").mean_h == pytest.approx(ref.probe("gap").mean_h, rel=0.05)
-    assert np.allclose(got.flux_linkage, ref.flux_linkage, rtol=0.05)
-    assert np.allclose(np.diag(got.inductance_incremental), np.diag(ref.inductance_incremental), rtol=0.1)
+    ref = prepare_fe(dual.geometry, dual.materials, dual.settings).solve(currents)
+    assert got.probe("gap").mean_h == pytest.approx(ref.probe("gap").mean_h, rel=3e-3)
+    for mine, theirs in zip(ref.probe("gap").segments, got.probe("gap").segments, strict=True):
+        assert theirs.mean_h == pytest.approx(mine.mean_h, rel=3e-3)
+    assert np.allclose(got.flux_linkage, ref.flux_linkage, rtol=3e-3)
+    assert np.allclose(np.diag(got.inductance_incremental), np.diag(ref.inductance_incremental), rtol=0.01)

@@ -33,6 +33,7 @@ class FemmResults:
     coenergy: float  # J
     mesh_nodes: int  # 0 where FEMM did not tell
     samples: dict[str, np.ndarray]  # probe/part tag → (n, 7): r, z (mm), weight, B_r, B_z (T), H_r, H_z (A/m)
+    mesh_elements: int = 0  # triangles, 0 where FEMM did not tell
 
 
 def read_results(text: str) -> FemmResults:
@@ -49,7 +50,7 @@ def read_results(text: str) -> FemmResults:
     solves: dict[str, dict[str, tuple[float, float, float]]] = {}
     samples: dict[str, list[list[float]]] = {}
     energy = coenergy = math.nan
-    mesh = 0
+    mesh, elements = 0, 0
     current = None
     for n, line in enumerate(lines[1:-1], start=2):
         key, _, rest = line.partition(" ")
@@ -65,7 +66,9 @@ def read_results(text: str) -> FemmResults:
             elif key == "ENERGY":
                 energy, coenergy = _floats(rest.split(), 2)
             elif key == "MESH":
-                mesh = int(_floats(rest.split()[:1], 1)[0])
+                counts = rest.split()
+                mesh = int(_floats(counts[:1], 1)[0])
+                elements = int(_floats(counts[1:2], 1)[0]) if len(counts) > 1 else 0
             elif key in ("PROBE", "PART"):
                 tag, *vals = rest.split()
                 samples.setdefault(tag, []).append(_floats(vals, 7))
@@ -76,7 +79,7 @@ def read_results(text: str) -> FemmResults:
     if "base" not in solves:
         raise MrvalveError("the FEMM results file has no base solution")
     return FemmResults(names, solves, energy, coenergy, mesh,
-                       {tag: np.array(rows, dtype=float) for tag, rows in samples.items()})
+                       {tag: np.array(rows, dtype=float) for tag, rows in samples.items()}, elements)
 
 
 def _floats(tokens: list[str], n: int) -> list[float]:
@@ -122,6 +125,7 @@ def parse_results(
             residual=FEMM_PRECISION,
             wall_time=wall_time,
             converged=True,
+            elements=res.mesh_elements,
         ),
         field=None,
     )
