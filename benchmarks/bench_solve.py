@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from mrvalve import load_design, with_currents
-from mrvalve.magnetics.estimate import prolong, refined_model
-from mrvalve.magnetics.fd import WarmStart, prepare
+from mrvalve.magnetics.estimate import nested_solutions
+from mrvalve.magnetics.fd import prepare
 from mrvalve.magnetics.fe import prepare_fe
 from mrvalve.threads import one_thread
 
@@ -43,15 +43,7 @@ def figures(solution) -> np.ndarray:
 def reference(design, currents) -> np.ndarray:
     """fe on the default mesh split twice, Richardson-extrapolated per figure with its observed order in [1, 4]."""
     model = prepare_fe(design.geometry, design.materials, design.settings)
-    solution = model.solve(currents)
-    levels = [figures(solution)]
-    for _ in range(2):
-        fine = refined_model(model)
-        start = prolong(model, fine, model.system.expand(solution.state.psi_free))
-        solution = fine.solve(currents, replace(solution, state=WarmStart(start, None)))
-        levels.append(figures(solution))
-        model = fine
-    q0, q1, q2 = levels
+    q0, q1, q2 = (figures(s) for s in nested_solutions(model, currents))
     with np.errstate(divide="ignore", invalid="ignore"):
         order = np.clip(np.nan_to_num(np.log2(np.abs(q0 - q1) / np.abs(q1 - q2)), nan=2.0), 1.0, 4.0)
     return q2 + (q2 - q1) / (2.0**order - 1.0)

@@ -133,3 +133,17 @@ def _reluctivity(model: FeModel, solution: FieldSolution) -> np.ndarray:
 
 def _with_error(solution: FieldSolution, error: DiscretisationError) -> FieldSolution:
     return replace(solution, error=error)
+
+
+def nested_solutions(model: FeModel, currents, levels: int = 2) -> list[FieldSolution]:
+    """Solutions on `model`'s mesh and on `levels` nested refinements of it (each split into four),
+    each warm-started from the coarser field: the series of a convergence study."""
+    solution = model.solve(currents)
+    out = [solution]
+    for _ in range(levels):
+        fine = refined_model(model)
+        start = prolong(model, fine, model.system.expand(solution.state.psi_free))
+        solution = fine.solve(currents, replace(solution, state=WarmStart(start, None)))
+        out.append(solution)
+        model = fine
+    return out

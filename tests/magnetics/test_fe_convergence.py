@@ -22,8 +22,7 @@ import shipped
 
 from mrvalve.design import with_currents
 from mrvalve.io.config import load_design
-from mrvalve.magnetics.estimate import ASSUMED_ORDER, prolong, refined_model
-from mrvalve.magnetics.fd import WarmStart
+from mrvalve.magnetics.estimate import ASSUMED_ORDER, nested_solutions
 from mrvalve.magnetics.fe import prepare_fe
 
 pytestmark = pytest.mark.slow
@@ -53,20 +52,9 @@ def _figures(solution) -> dict[str, float]:
 
 
 def _study(design) -> list[dict[str, float]]:
-    """Figures on the default mesh and two nested refinements, each warm-started from the coarser field."""
-    from dataclasses import replace
-
-    currents = with_currents(design, {})
+    """Figures on the default mesh and two nested refinements."""
     model = prepare_fe(design.geometry, design.materials, design.settings)
-    solution = model.solve(currents)
-    levels = [_figures(solution)]
-    for _ in range(2):
-        fine = refined_model(model)
-        start = prolong(model, fine, model.system.expand(solution.state.psi_free))
-        solution = fine.solve(currents, replace(solution, state=WarmStart(start, None)))
-        levels.append(_figures(solution))
-        model = fine
-    return levels
+    return [_figures(s) for s in nested_solutions(model, with_currents(design, {}))]
 
 
 @pytest.fixture(scope="module", params=GEOMETRIES)
