@@ -37,36 +37,26 @@ def is_magnetic(material: Material) -> bool:
 
 
 class FeEnergy:
-    """The P2 discrete energy as `newton.minimise` sees it.
-
-    `outer` holds D_qᵀD_q per quadrature point (nt, nq, 36) so the Jacobian's
-    linear part is one batched product; the ν' part is added only on the
-    elements of nonlinear materials.
-    """
+    """The P2 discrete energy as `newton.minimise` sees it (the Jacobian from the model's `JacobianMaps`)."""
 
     def __init__(self, model: FeModel):
         self.system = model.system
-        self.outer = model.outer
+        self.maps = model.jacobian_maps
         self.factoriser = model.factoriser
-        self.groups = [(m, idx) for k, m in enumerate(model.materials)
-                       if len(idx := np.flatnonzero(model.material_index == k))]
-        self.nonlinear = np.concatenate([idx for m, idx in self.groups if not m.is_linear] or [np.zeros(0, int)])
+        self.groups = model.groups
 
     def state(self, a_free: np.ndarray, load: np.ndarray) -> FeState:
         return FeState(self, a_free, load)
 
     def jacobian(self, state: FeState) -> sp.csc_matrix:
-        s = self.system
-        cn = s.weight * state.nu
-        blocks = np.matmul(cn[:, None, :], self.outer)[:, 0, :].reshape(-1, 6, 6)
-        k = self.nonlinear
+        s, maps = self.system, self.maps
+        data = maps.linear @ (s.weight * state.nu).ravel()
+        k = maps.nonlinear
         if len(k):
-            db = state.db[k] * np.sqrt(2.0 * s.weight[k] * np.maximum(state.dnu[k], 0.0))[..., None]
-            neg = 2.0 * s.weight[k] * np.minimum(state.dnu[k], 0.0)
-            blocks[k] += np.matmul(db.transpose(0, 2, 1), db)
-            if np.any(neg):
-                blocks[k] += np.matmul((state.db[k] * neg[..., None]).transpose(0, 2, 1), state.db[k])
-        return s.assemble(blocks)
+            c = 2.0 * s.weight[k] * state.dnu[k]  # ≥ 0 on a convex B–H table; signed where it is not
+            blocks = np.matmul((state.db[k] * c[..., None]).transpose(0, 2, 1), state.db[k])
+            data += np.bincount(maps.slots, weights=blocks.reshape(-1)[maps.kept], minlength=len(data))
+        return sp.csc_matrix((data, s.pattern.indices, s.pattern.indptr), shape=s.pattern.shape)
 
     def factorise(self, matrix: sp.csc_matrix):
         return self.factoriser(matrix)
@@ -124,6 +114,32 @@ def _superlu(matrix: sp.csc_matrix) -> spla.SuperLU:
 
 
 @dataclass(frozen=True)
+class JacobianMaps:
+    """Fixed per mesh: `linear` (nnz, nt·nq) maps c_q·ν_q to the CSC data of Σ_q c_q·ν_q·D_qᵀD_q; the ν' term is
+    assembled on the `nonlinear` elements only, their flattened 6×6 entries `kept` going to CSC `slots`."""
+
+    linear: sp.csr_matrix
+    nonlinear: np.ndarray
+    kept: np.ndarray
+    slots: np.ndarray
+
+
+def jacobian_maps(system: P2System, nonlinear: np.ndarray) -> JacobianMaps:
+    """The maps of `JacobianMaps` for a P2 system and its nonlinear elements."""
+    nt, nq = system.weight.shape
+    outer = np.einsum("eqki,eqkj->eqij", system.D, system.D).reshape(nt, nq, 36)
+    slot = np.full(nt * 36, -1, dtype=np.int64)
+    slot[system.entry_keep] = system.entry_slot
+    slot = slot.reshape(nt, 1, 36)
+    rows = np.broadcast_to(slot, outer.shape)
+    cols = np.broadcast_to(np.arange(nt * nq).reshape(nt, nq, 1), outer.shape)
+    keep = rows >= 0
+    linear = sp.csr_matrix((outer[keep], (rows[keep], cols[keep])), shape=(system.pattern.nnz, nt * nq))
+    entries = slot[nonlinear, 0, :].ravel()
+    return JacobianMaps(linear, nonlinear, np.flatnonzero(entries >= 0), entries[entries >= 0])
+
+
+@dataclass(frozen=True)
 class FeModel:
     """A geometry meshed for the built-in P2 solver, ready for any currents."""
 
@@ -134,7 +150,8 @@ class FeModel:
     material_index: np.ndarray  # (nt,) index into materials
     coil_loads: tuple[np.ndarray, ...]  # free-node load per ampere, one per coil
     newton: NewtonSettings
-    outer: np.ndarray  # (nt, nq, 36) D_qᵀD_q per quadrature point
+    groups: tuple[tuple[Material, np.ndarray], ...]  # each material used and its triangles
+    jacobian_maps: JacobianMaps
     factoriser: Callable[[sp.csc_matrix], object]  # SPD matrix of the system's pattern → factor with .solve
     samplers: tuple[ProbeSampler, ...]  # one per probe of the geometry
 
@@ -214,9 +231,11 @@ def model_on_mesh(geometry: Geometry, materials: Mapping[str, Material], mesh: M
     per_region = np.array([lookup[n] for n in [geometry.background] + [reg.material for reg in geometry.regions]])
     material_index = per_region[mesh.region + 1]
     loads = tuple(_coil_load(geometry, system, c) for c in geometry.coils)
-    outer = np.einsum("eqki,eqkj->eqij", system.D, system.D).reshape(len(mesh.triangles), -1, 36)
-    return FeModel(geometry, mesh, system, tuple(materials[n] for n in used), material_index, loads,
-                   newton, outer, factoriser(system.pattern),
+    mats = tuple(materials[n] for n in used)
+    groups = tuple((m, idx) for k, m in enumerate(mats) if len(idx := np.flatnonzero(material_index == k)))
+    nonlinear = np.sort(np.concatenate([idx for m, idx in groups if not m.is_linear] or [np.zeros(0, np.int64)]))
+    return FeModel(geometry, mesh, system, mats, material_index, loads,
+                   newton, groups, jacobian_maps(system, nonlinear), factoriser(system.pattern),
                    tuple(probe_sampler(system.p2, p) for p in geometry.probes))
 
 
