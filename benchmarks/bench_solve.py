@@ -124,7 +124,7 @@ def plot(results: list[dict], path: Path) -> None:
     ax.text(ax.get_xlim()[0], 0.32, " 0.3 %", fontsize=8)
     ax.set_xlabel("one cold nonlinear solve (s, one core)")
     ax.set_ylabel("largest error: gap mean |H|, active means, λ (%)")
-    ax.set_title("accuracy against solver time (solid: fe at 0.6-2x refinement; dashed: fd at 1, 2, 4x)")
+    ax.set_title("error against solver time: fe (solid, 0.6-2x) and fd (dashed, 1, 2, 4x)")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7, loc="upper right")
     fig.tight_layout()
