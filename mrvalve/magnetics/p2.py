@@ -103,7 +103,7 @@ class P2System:
     local: np.ndarray  # (n,) free index of each node, −1 on the Dirichlet boundary
     entry_keep: np.ndarray  # (nt·36,) both nodes free
     entry_slot: np.ndarray  # (kept,) position in the CSR data
-    pattern: sp.csr_matrix
+    pattern: sp.csc_matrix  # structure of the free-node matrix (data = 0)
     element_region: np.ndarray  # (nt,) region index, −1 background
 
     def load(self, element_density: np.ndarray) -> np.ndarray:
@@ -124,11 +124,6 @@ class P2System:
         full = np.zeros(len(self.p2.nodes))
         full[self.free] = a_free
         return full
-
-    def assemble(self, blocks: np.ndarray) -> sp.csc_matrix:
-        """The symmetric free-node matrix (CSC) of per-element 6×6 blocks."""
-        data = np.bincount(self.entry_slot, weights=blocks.reshape(-1)[self.entry_keep], minlength=self.pattern.nnz)
-        return sp.csc_matrix((data, self.pattern.indices, self.pattern.indptr), shape=self.pattern.shape)
 
 
 def p2_system(mesh: Mesh, box: tuple[float, float, float]) -> P2System:
