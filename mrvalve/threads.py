@@ -7,6 +7,7 @@ finds them once per process and then only sets the limits.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -18,12 +19,15 @@ from threadpoolctl import ThreadpoolController
 def _controller() -> ThreadpoolController:
     """The thread pools of numpy's and scipy's BLAS (and OpenMP, when loaded), found once per process.
 
-    scipy's own BLAS loads with scipy.linalg, so that is imported first: a pool loaded after the
-    controller was made would escape its limits.
+    scipy's own BLAS loads with scipy.linalg, and CHOLMOD (scikit-sparse, where installed) brings
+    OpenMP, so those are imported first: a pool loaded after the controller was made would escape its
+    limits, and a run's last bits would depend on what the process had imported before.
     """
     import scipy.linalg  # noqa: F401  (loads scipy's BLAS)
     import scipy.sparse.linalg  # noqa: F401
 
+    with contextlib.suppress(ImportError):
+        import sksparse.cholmod  # noqa: F401  (loads CHOLMOD's OpenMP)
     return ThreadpoolController()
 
 

@@ -28,6 +28,7 @@ from pathlib import Path
 import pytest
 import shipped
 import yaml
+from fresh import in_fresh_process, optimisation_with_calls
 
 from mrvalve.errors import ConfigError
 from mrvalve.io.config import load_design
@@ -151,9 +152,7 @@ def test_run_files(two_coils):
 # -- the search ----------------------------------------------------------------------------------
 @pytest.mark.slow
 def test_same_seed_gives_the_same_run_with_one_and_two_jobs_bit_for_bit(one_coil, thesis_config, tmp_path):
-    calls = []
-    again = run_optimisation(thesis_config, 1, tmp_path, budget=40, seed=0, jobs=1,
-                             progress=lambda done, total: calls.append((done, total)))
+    again, calls = in_fresh_process(optimisation_with_calls, thesis_config, 1, tmp_path, budget=40, seed=0, jobs=1)
     assert [e.params for e in again.evaluations] == [e.params for e in one_coil.evaluations]
     assert again.history == one_coil.history  # every evaluation pins BLAS to one thread, here as in the workers
     assert again.best_params == one_coil.best_params

@@ -16,6 +16,7 @@ import pandas as pd
 import pytest
 import shipped
 import yaml
+from fresh import in_fresh_process, sweep_with_calls
 
 from mrvalve.errors import ConfigError, MrvalveError
 from mrvalve.evaluation.evaluate import evaluate
@@ -70,8 +71,7 @@ def assert_same_rows(a: pd.DataFrame, b: pd.DataFrame, rtol: float = 1e-9) -> No
 def reference(tmp_path_factory):
     folder = tmp_path_factory.mktemp("reference")
     config = write_config(folder, REFERENCE_SWEEP)
-    calls = []
-    result = run_sweep(config, folder / "out", jobs=1, progress=lambda done, total: calls.append((done, total)))
+    result, calls = in_fresh_process(sweep_with_calls, config, folder / "out", jobs=1)  # as a user's run
     return config, result, calls
 
 
