@@ -46,9 +46,19 @@ def config_hash(raw: dict) -> str:
 MAGNETIC_SECTIONS = ("geometry", "coils", "probes", "materials", "solver", "tables")
 
 
+# the field solvers' discretisation revisions: a table (or a cached one) built by another revision of its
+# backend is another table, so a release that changes a backend's answers does not reuse the old tables
+SOLVER_REVISIONS = {"fe": "p2-1", "fd": "grid-1", "femm": "lua-1"}
+DEFAULT_BACKEND = SolverSettings.backend
+
+
 def magnetics_hash(raw: dict) -> str:
-    """Hash of the sections a lookup table depends on (not fluid, hydraulics or requirements)."""
-    return config_hash({k: raw[k] for k in MAGNETIC_SECTIONS if k in raw})
+    """Hash of the sections a lookup table depends on (not fluid, hydraulics or requirements), and of the
+    field solver that builds it (the config's backend and that backend's revision)."""
+    solver = raw.get("solver") if isinstance(raw.get("solver"), dict) else {}
+    backend = solver.get("backend", DEFAULT_BACKEND)
+    sections = {k: raw[k] for k in MAGNETIC_SECTIONS if k in raw}
+    return config_hash({**sections, "_solver": f"{backend}:{SOLVER_REVISIONS.get(backend, '?')}"})
 
 
 def with_currents(design: Design, currents: Mapping[str, float]) -> tuple[float, ...]:

@@ -80,12 +80,10 @@ def fe_model(design: Design):
     return adapt(model, currents, design.settings.tolerance)[0]
 
 
-def estimate_at(design: Design, currents) -> DiscretisationError | None:
-    """The fe backend's estimated discretisation error at `currents` (A, coil order); None for other backends."""
+def estimate_at(design: Design, currents) -> DiscretisationError:
+    """The fe backend's estimated discretisation error at `currents` (A, coil order), whatever the config's backend."""
     from .magnetics.estimate import estimate_error
 
-    if design.settings.backend != "fe":
-        return None
     model = fe_model(design)
     return estimate_error(model, model.solve(currents))[0]
 

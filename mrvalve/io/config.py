@@ -123,7 +123,7 @@ def _settings(section: Section) -> SolverSettings:
     mesh_keys = ("across", "h_corner", "grading", "max_elements")
     section.reject_unknown(("backend", "h_max", "h_far", *grid_keys, *mesh_keys, "tolerance", "newton_tolerance",
                             "max_iterations"))
-    backend = section.string("backend", "fe")
+    backend = section.string("backend", SolverSettings.backend)
     if backend not in BACKENDS:
         raise section.error(f"unknown backend {backend!r}; available: {', '.join(BACKENDS)}", "backend")
     g, m = GridSettings(), MeshSettings()

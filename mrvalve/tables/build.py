@@ -129,8 +129,6 @@ def with_error_estimate(design: Design, table: Table, backend: str | None = None
         return table
     currents = [float(a[-1]) for a in table.axes]
     error = estimate_at(design, currents)
-    if error is None:
-        return table
     coils = [c.name for c in design.geometry.coils]
     entry = {"currents_A": dict(zip(coils, currents, strict=True)),
              "flux_linkage": dict(zip(coils, error.flux_linkage, strict=True))}

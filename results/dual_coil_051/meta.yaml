@@ -61,7 +61,7 @@ config:
   - kind: envelope
     max_radius_mm: 50
 config_hash: 0b55384f21e5ed3009a325c914540aecc4db276b6e014785ee61dba04f8fad29
-magnetics_hash: a959bd831fa3502fd01e3dfa4af7b281f85c16c1669bf13bba1aab37d9a465a4
+magnetics_hash: d5444748f04085afb4ac5c0995f978c7fe75e3c45b66c4c2b98cb04ed75429f3
 config_source: configs/dual_coil_051.yaml
 backend: fe
 solver_settings:
@@ -87,14 +87,14 @@ solver_settings:
     max_iterations: 60
   tolerance: null
 mrvalve_version: 0.1.0
-date: '2026-12-23T15:37:30+00:00'
+date: '2026-12-23T16:51:17+00:00'
 discretisation_error:
   currents_A:
     small: 0.5918831597290805
     large: 1.2322976376011383
   flux_linkage:
-    small: -0.00021172846144994588
-    large: -0.00021086165428255412
-  gap.mean_H: 0.00016098544032174377
-  gap.active_H[0]: 0.00013048150758740212
-  gap.active_H[1]: 0.00016512306959670146
+    small: -0.00021172846144970695
+    large: -0.00021086165428282615
+  gap.mean_H: 0.00016098544031977228
+  gap.active_H[0]: 0.0001304815075896289
+  gap.active_H[1]: 0.0001651230695933609

@@ -62,7 +62,7 @@ config:
   - kind: envelope
     max_radius_mm: 50
 config_hash: b6568ff13a8e941e1ff3cd139a365500b20cc43c77386e3ddc06642d4f6236de
-magnetics_hash: 3aa26915016b9467de1779ac7976a73746854bfb92a32db70c436216a2a2fe5b
+magnetics_hash: 3c4c1f2395b25c44916ca368877bb1617b8d278cfc56dc301c5f04ebb004d6f5
 config_source: configs/dual_coil_120.yaml
 backend: fe
 solver_settings:
@@ -88,14 +88,14 @@ solver_settings:
     max_iterations: 60
   tolerance: null
 mrvalve_version: 0.1.0
-date: '2026-12-23T15:37:35+00:00'
+date: '2026-12-23T16:51:22+00:00'
 discretisation_error:
   currents_A:
     small: 0.5918831597290805
     large: 1.2322976376011383
   flux_linkage:
     small: -0.0003568623891156199
-    large: -0.0003549471163913763
-  gap.mean_H: -0.0003358200991705821
-  gap.active_H[0]: -0.00018836947614788178
-  gap.active_H[1]: -0.0001108465095275199
+    large: -0.00035494711639156494
+  gap.mean_H: -0.00033582009916942497
+  gap.active_H[0]: -0.00018836947614768606
+  gap.active_H[1]: -0.00011084650952810695

@@ -42,7 +42,7 @@ config:
     blocking_flow_lps: 0.005
     response_flow_lps: 0.2
 config_hash: 49188ab47f75efbf9e673e8b118d30959b8cd150322886b610a4237a8e96f45a
-magnetics_hash: 140934a9645f830803929c124fdf3968f8c93201318f75f04053eab85ff7b416
+magnetics_hash: 569bb1024c903fc5e55a850c00191d6104b8483ef8bf922954205968bead5ec8
 config_source: configs/original_single_coil.yaml
 backend: fe
 solver_settings:
@@ -68,12 +68,12 @@ solver_settings:
     max_iterations: 60
   tolerance: null
 mrvalve_version: 0.1.0
-date: '2026-12-23T15:37:37+00:00'
+date: '2026-12-23T16:51:24+00:00'
 discretisation_error:
   currents_A:
     coil: 2.2033763067639196
   flux_linkage:
     coil: -0.00015813222899466412
-  gap.mean_H: 0.0005969320863446513
-  gap.active_H[0]: 0.0007706019319428071
-  gap.active_H[1]: 0.0005826128954945331
+  gap.mean_H: 0.0005969320863434779
+  gap.active_H[0]: 0.0007706019319422044
+  gap.active_H[1]: 0.000582612895492926
