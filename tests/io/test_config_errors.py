@@ -18,6 +18,7 @@ from pathlib import Path
 import pytest
 import shipped
 import yaml
+from pot import POT
 from typer.testing import CliRunner
 
 from mrvalve.cli import app
@@ -29,28 +30,6 @@ from mrvalve.solve import solve_design
 
 DUAL = shipped.DUAL
 
-# A pot core: steel post, fluid annulus, steel sleeve, shell and end plates (one a polygon) around a winding.
-POT = {
-    "name": "pot",
-    "geometry": {
-        "regions": [
-            {"name": "post", "material": "en3a", "rect": [0, 5, -10, 10]},
-            {"name": "gap", "material": "mrf_132dg", "rect": [5, 5.5, -10, 10]},
-            {"name": "sleeve", "material": "en3a", "rect": [5.5, 7, -10, 10]},
-            {"name": "shell", "material": "en3a", "rect": [12, 14, -10, 10]},
-            {"name": "top", "material": "en3a", "polygon": [[7, 6], [12, 6], [12, 10], [7, 10]]},
-            {"name": "bottom", "material": "en3a", "rect": [7, 12, -10, -6]},
-            {"name": "winding", "material": "copper", "rect": [7, 12, -6, 6]},
-        ],
-        "background": "air",
-        "box": [40, -40, 40],
-    },
-    "coils": [
-        {"name": "main", "region": "winding", "turns": 300,
-         "wire": {"diameter_mm": 0.315, "insulation": "grade1"}, "fill": 0.75, "current": 0.5},
-    ],
-    "probes": [{"name": "gap", "r": 5.25, "z": [-10, 10]}],
-}
 
 CORE_COIL = {
     "template": "annular_core_coil", "core_radius": 10, "gap": 1, "pole_length": 5,

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from pot import POT
 
 from mrvalve.errors import ConfigError
 from mrvalve.geometry.outline import ARC_SAGITTA
@@ -22,29 +23,6 @@ from mrvalve.io.config import load_design
 
 MM2 = 1e-6
 
-# A pot core: steel post, fluid annulus, steel sleeve, shell and end plates around a winding; `top` (region 4)
-# is the polygon the tests reshape.
-POT = {
-    "name": "pot",
-    "geometry": {
-        "regions": [
-            {"name": "post", "material": "en3a", "rect": [0, 5, -10, 10]},
-            {"name": "gap", "material": "mrf_132dg", "rect": [5, 5.5, -10, 10]},
-            {"name": "sleeve", "material": "en3a", "rect": [5.5, 7, -10, 10]},
-            {"name": "shell", "material": "en3a", "rect": [12, 14, -10, 10]},
-            {"name": "top", "material": "en3a", "polygon": [[7, 6], [12, 6], [12, 10], [7, 10]]},
-            {"name": "bottom", "material": "en3a", "rect": [7, 12, -10, -6]},
-            {"name": "winding", "material": "copper", "rect": [7, 12, -6, 6]},
-        ],
-        "background": "air",
-        "box": [40, -40, 40],
-    },
-    "coils": [
-        {"name": "main", "region": "winding", "turns": 300,
-         "wire": {"diameter_mm": 0.315, "insulation": "grade1"}, "fill": 0.75, "current": 0.5},
-    ],
-    "probes": [{"name": "gap", "r": 5.25, "z": [-10, 10]}],
-}
 
 
 def pot(**top) -> dict:
