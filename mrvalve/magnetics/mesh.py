@@ -62,10 +62,15 @@ class Mesh:
 
     @property
     def areas(self) -> np.ndarray:
-        """Triangle areas (m²)."""
-        p = self.vertices[self.triangles]
-        d1, d2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
-        return 0.5 * (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
+        """Triangle areas (m²), positive for counter-clockwise triangles."""
+        return signed_areas(self.vertices, self.triangles)
+
+
+def signed_areas(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """Signed areas (m²) of `triangles` (nt, 3) over `vertices` (nv, 2)."""
+    p = vertices[triangles]
+    d1, d2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    return 0.5 * (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
 
 
 def mesh_geometry(geometry: Geometry, magnetic: Collection[str] = (), settings: MeshSettings | None = None) -> Mesh:
@@ -86,7 +91,7 @@ def mesh_geometry(geometry: Geometry, magnetic: Collection[str] = (), settings: 
     out = triangle.triangulate({"vertices": vertices, "segments": segments, "regions": seeds}, quality)
     for _ in range(8):
         target = _equilateral_area(size(out["vertices"][out["triangles"]].mean(axis=1)))
-        if np.all(_areas(out) <= 1.05 * target):
+        if np.all(np.abs(signed_areas(out["vertices"], out["triangles"])) <= 1.05 * target):
             break
         out = triangle.triangulate({**out, "triangle_max_area": target}, f"rpq{settings.min_angle:g}Aa")
     return _from_triangle(out)
@@ -171,12 +176,6 @@ def check_size(triangles: int, settings: MeshSettings) -> None:
         warnings.warn(f"large mesh: {size}", MrvalveWarning, stacklevel=4)
 
 
-def _areas(out: dict) -> np.ndarray:
-    p = out["vertices"][out["triangles"]]
-    d1, d2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
-    return 0.5 * np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
-
-
 def _equilateral_area(h: np.ndarray) -> np.ndarray:
     return np.sqrt(3.0) / 4.0 * h * h
 
@@ -258,8 +257,9 @@ class _SizeField:
             width = 2.0 * part.area / part.length
             h = width / settings.across
             if h < settings.h_max:
-                shapely.prepare(part)
-                self.thin.append((part.buffer(1e-9 * max(r_box, 1e-3)), h))
+                grown = part.buffer(1e-9 * max(r_box, 1e-3))
+                shapely.prepare(grown)  # contains_xy is asked of it at every size-field call
+                self.thin.append((grown, h))
 
     def __call__(self, xy: np.ndarray) -> np.ndarray:
         s = self.settings
