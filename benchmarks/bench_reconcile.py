@@ -36,7 +36,15 @@ every null campaign (synthetic.NULL_CASES) is run with nothing hidden.
   (quiet: "agrees"; noise misread: nothing named but no agreement either).
   Writes benchmarks/results/reconcile_forms.json.
 
-Both print the README tables.
+- `--coverage`: how often the 95 % intervals of a named effect cover the true value. In-library cases
+  (synthetic.PLAUSIBLE strengths, 12-point sweeps) and the independent generator's cases whose hidden
+  parameter is a library parameter (COVERAGE_FORMS: a source resistance in its own coil ODE, sensor dead
+  time and lag), each reconciled with that effect as the only candidate, so the table measures the
+  intervals, not the search. Writes benchmarks/results/reconcile_coverage.json.
+
+    python benchmarks/bench_reconcile.py --coverage [--seeds 10] [--noise 0.01] [--jobs 2]
+
+All print the README tables.
 """
 
 from __future__ import annotations
@@ -45,6 +53,7 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -67,6 +76,17 @@ import hidden_forms as hf  # noqa: E402  (a benchmark module, not part of the pa
 CACHE = Path("results/reconcile/bench_tables")
 OUT = Path("benchmarks/results/reconcile_rates.json")
 FORMS_OUT = Path("benchmarks/results/reconcile_forms.json")
+COVERAGE_OUT = Path("benchmarks/results/reconcile_coverage.json")
+COVERAGE_EFFECTS = ("minor_losses", "yield_stress_scale", "flow_field_loss", "friction_offset", "shear_thinning",
+                    "source_resistance", "coil_heating", "fluid_compressibility", "chain_formation",
+                    "current_sensor_dead_time", "current_sensor_lag", "pressure_sensor_dead_time",
+                    "pressure_sensor_lag")
+"""In-library effects of the coverage batch (the cheap ones: no field solutions, no eddy-current runs)."""
+COVERAGE_FORMS = {"source_resistance_ode": ("source_resistance", {"R_s_ohm": "R_s_ohm"}),
+                  "dead_time_dp": ("pressure_sensor_dead_time", {"delay_ms": "delay_ms"}),
+                  "lag_dp": ("pressure_sensor_lag", {"tau_ms": "tau_ms"}),
+                  "lag_current": ("current_sensor_lag", {"tau_ms": "tau_ms"})}
+"""Independent-generator effects (hidden_forms.HIDDEN) → (library effect, hidden parameter → its parameter)."""
 
 
 def run(which: str, kinds: tuple[str, ...], hidden_ids: tuple[str, ...], noise: float, seed: int) -> dict:
@@ -95,9 +115,13 @@ def main() -> None:
     parser.add_argument("--forms", nargs="*", choices=list(hf.GROUPS), metavar="GROUP",
                         help=f"run the independent-form batch (groups: {', '.join(hf.GROUPS)}; default all)")
     parser.add_argument("--cases", nargs="+", metavar="TEXT", help="--forms: only cases whose name contains a TEXT")
+    parser.add_argument("--coverage", action="store_true", help="the coverage batch of the 95 %% intervals")
     args = parser.parse_args()
     if args.tables:
         stored = [r for f in args.tables for r in json.loads(f.read_text())["rows"]]
+        if stored and "covered" in stored[0]:
+            print(coverage_tables(stored))
+            return
         if stored and "case" in stored[0]:
             forms = {(r["noise"], r["seed"], r["case"]): r for r in stored}  # a case run twice counts once
             print(forms_tables(list(forms.values())))
@@ -105,6 +129,10 @@ def main() -> None:
         rows = {(r["noise"], r["seed"], r["valve"], tuple(r["hidden"])): r
                 for r in stored}  # a case run twice counts once
         print(tables(list(rows.values())))
+        return
+    if args.coverage:
+        args.noise, args.out = args.noise or [0.01], args.out or COVERAGE_OUT
+        run_coverage(args)
         return
     if args.forms is not None:
         args.noise, args.out = args.noise or [0.005], args.out or FORMS_OUT
@@ -251,6 +279,71 @@ def forms_tables(rows: list[dict]) -> str:
         lines.append(f"| {r['case']} | {r['noise_kind']} {r['noise'] * 100:g} % | {hidden} | "
                      f"{', '.join(r['named']) or '–'} | {r['outcome']} | {r['class']} | "
                      f"{r['gap_before']:.2f} → {r['gap_after']:.2f} | {r['seconds']:.0f} |")
+    return "\n".join(lines)
+
+
+# --- the coverage batch -------------------------------------------------------------------------------------
+def coverage_case(source: str, name: str, level: float, seed: int) -> list[dict]:
+    """One coverage case (`source` "library" or "forms", effect `name`): a row per hidden parameter, with the
+    fitted value, the 95 % interval and whether it holds the truth (None: the effect was not named)."""
+    if source == "library":
+        which, kinds = HIDDEN_EFFECT_CASES[name]
+        design = case_design(which)
+        rng = np.random.default_rng(5000 + seed)
+        hidden = draw_strength(name, rng)
+        data = synthesise(design, campaign(design, kinds, flows=12), {name: hidden}, level, rng, CACHE)
+        effect, keys, cache = name, {k: k for k in hidden}, CACHE
+    else:
+        case = next(c for c in hf.CASES if c.hidden == (name,))
+        design, data, drawn = hf.case_data(case, level, seed, CACHE)
+        effect, keys = COVERAGE_FORMS[name]
+        hidden, cache = drawn[name], hf.cache_folder(CACHE, case.campaign)
+    t0 = time.process_time()
+    settings = replace(reconcile_settings(design), candidates=(effect,))  # that form alone, not its family
+    rec = reconcile(design, data, settings, cache_dir=cache)
+    seconds = time.process_time() - t0
+    rows = []
+    for k, p in keys.items():
+        key = f"{effect}.{p}"
+        named = key in rec.final.intervals
+        lo, hi = rec.final.intervals[key] if named else (None, None)
+        rows.append({"source": source, "case": name, "effect": effect, "parameter": p, "noise": level, "seed": seed,
+                     "true": hidden[k], "value": rec.final.values.get(key), "ci95": [lo, hi],
+                     "covered": (lo <= hidden[k] <= hi) if named else None, "gap_after": rec.final.gap,
+                     "cpu_seconds": seconds})
+    return rows
+
+
+def run_coverage(args: argparse.Namespace) -> None:
+    runs = [("library", e, n, s) for n in args.noise for e in COVERAGE_EFFECTS for s in range(args.seeds)]
+    runs += [("forms", e, n, s) for n in args.noise for e in COVERAGE_FORMS for s in range(args.seeds)]
+    for source, name in dict.fromkeys((r[0], r[1]) for r in runs):  # tables once, before the workers
+        coverage_case(source, name, args.noise[0], 0)
+    t0 = time.perf_counter()
+    rows = [r for part in Parallel(n_jobs=args.jobs, verbose=5)(delayed(coverage_case)(*r) for r in runs)
+            for r in part]
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps({"rows": rows, "wall_seconds": time.perf_counter() - t0}, indent=1, default=float))
+    print(coverage_tables(rows))
+
+
+def coverage_tables(rows: list[dict]) -> str:
+    """The README's coverage table: per effect parameter, cases, named, covered by the 95 % interval."""
+    lines = ["| source | effect | parameter | noise | named | covered (of named) | median half-width / value |",
+             "|---|---|---|---|---:|---:|---:|"]
+    keys = dict.fromkeys((r["source"], r["case"], r["parameter"], r["noise"]) for r in rows)
+    for source, case, parameter, noise in keys:
+        mine = [r for r in rows if (r["source"], r["case"], r["parameter"], r["noise"]) == (source, case, parameter,
+                                                                                           noise)]
+        named = [r for r in mine if r["covered"] is not None]
+        width = [abs(r["ci95"][1] - r["ci95"][0]) / 2 / abs(r["value"]) for r in named if r["value"]]
+        label = case if source == "library" else f"{case} → {mine[0]['effect']}"
+        lines.append(f"| {source} | {label} | {parameter} | {noise * 100:g} % | {len(named)}/{len(mine)} | "
+                     f"{sum(r['covered'] for r in named)}/{len(named)} | "
+                     f"{np.median(width) if width else float('nan'):.2g} |")
+    named = [r for r in rows if r["covered"] is not None]
+    lines.append(f"| **all** | | | | {len(named)}/{len(rows)} | {sum(r['covered'] for r in named)}/{len(named)} "
+                 f"({sum(r['covered'] for r in named) / max(len(named), 1):.1%}) | |")
     return "\n".join(lines)
 
 

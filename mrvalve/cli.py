@@ -689,6 +689,9 @@ def reconcile(
         with folder_lock(folder, config), _status("reconcile", "fitting the baseline") as stage:
             result = run_reconcile(design, measurements, settings, cache_dir=folder, progress=stage)
             info = summary(result)
+            if plot and result.stopped:  # the budget is spent: the figures' model runs would overshoot it
+                plot = False
+                info["notes"].append("no figures: the time budget was spent")
             written = write_or_rescue(folder, lambda f: _reconcile_files(result, info, data, f, plot, cache=folder),
                                       "--out")
     if as_json:

@@ -233,6 +233,29 @@ def _sensor_effects(kind: str, channel: str) -> tuple[Effect, ...]:
     )
 
 
+def _calibration_effects() -> tuple[Effect, ...]:
+    """Gain and offset errors of the rig's pressure, current and flow sensors: the reading, not the valve."""
+    def g(initial: float = 1.0) -> Parameter:
+        return Parameter("gain", "", 0.7, 1.4, initial, log=True)
+
+    return (
+        Effect("pressure_sensor_gain", "the pressure reading is g × the true ΔP (transducer or amplifier "
+               "calibration): the off state and the field part scale together", (g(),), PRESSURES, _unchanged,
+               observe=lambda m, y, v: sensors.gain(m, y, v["gain"])),
+        Effect("current_sensor_gain", "the current reading is g × the true current (shunt or clamp calibration): "
+               "the whole step scales, its timing does not", (g(),), frozenset({CURRENT_STEP}), _unchanged,
+               form="gain", observe=lambda m, y, v: sensors.gain(m, y, v["gain"])),
+        Effect("current_sensor_gain_offset", "the current reading is g × the true current + a zero offset",
+               (g(), Parameter("offset_mA", "mA", -500.0, 500.0, 0.0)), frozenset({CURRENT_STEP}), _unchanged,
+               family="current_sensor_gain", form="gain and offset",
+               observe=lambda m, y, v: sensors.gain(m, y, v["gain"], v["offset_mA"] * 1e-3)),
+        Effect("flow_meter_gain", "the flow meter reads g × the true flow, so each ΔP was set at flow/g; on the "
+               "off state alone this looks like a viscosity error (ΔP ∝ ηQ), and the field part tells them apart",
+               (g(),), frozenset({STATIC_FLOW}), _unchanged,
+               observe=lambda m, y, v: sensors.flow_gain(m, y, v["gain"])),
+    )
+
+
 # -- magnetics --------------------------------------------------------------------------
 def _linear_steels(design: Design) -> list[str]:
     names = {r.material for r in design.geometry.regions}
@@ -392,6 +415,7 @@ EFFECTS: dict[str, Effect] = {e.id: e for e in (
     *_FAMILY_FORMS,
     *_sensor_effects(CURRENT_STEP, "current"),
     *_sensor_effects(PRESSURE_STEP, "pressure"),
+    *_calibration_effects(),
 )}
 """Every effect by id; the first form of each family is the one of the original library."""
 

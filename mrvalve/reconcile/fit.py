@@ -49,6 +49,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from scipy import stats
 from scipy.optimize import least_squares
 
 from ..design import Design, config_hash
@@ -57,6 +58,7 @@ from ..evaluation.spec import eval_spec
 from ..io.config import design_from_dict
 from ..io.keypath import get_key, set_key
 from ..io.yamlsource import Section, Source
+from .diagnosis import Finding, diagnose, unit_slips
 from .effects import EFFECTS, FAMILIES, STEPS, Parameter
 from .effects import sensor_readings as effects_sensor_readings
 from .forward import Forward
@@ -69,6 +71,7 @@ from .residuals import (
     noise_model,
     observed,
     robust_residuals,
+    series_correlation,
     systematic_regions,
 )
 from .results import PRACTICAL_NOISE, PRACTICAL_SIGNAL, Candidate, DatasetFit, ModelFit, Round, Size
@@ -76,11 +79,13 @@ from .results import PRACTICAL_NOISE, PRACTICAL_SIGNAL, Candidate, DatasetFit, M
 SIGNIFICANCE = 10.0  # ΔBIC needed to name an effect
 INDISTINGUISHABLE = 2.0  # ΔBIC within which two candidates fit equally well
 FAILED_RESIDUAL = 1e3  # whitened residual of a point the model could not predict
-CI_Z = 1.959964  # two-sided 95 %
+CI_P = 0.05  # two-sided: 95 % intervals
 FD_STEP = 1e-3  # finite-difference step on the unit box of a parameter's bounds
 INSIDE = 2e-3  # how far inside its bounds (unit box) a fit starts
+BOUND_TOLERANCE = 1e-3  # a fitted value this close to a bound (unit box) is on it
 MAX_FORWARD_CACHE = 256  # predictions kept per fitter, by config
 SCREENED = "screened on the lumped model's change on top of the eddy-current run"
+SEARCH_SHARE = 0.9  # of the time budget for the search; the rest for the tests and files after it
 CONFIRMED = "screened on the lumped model's change, confirmed with full eddy-current runs"
 
 
@@ -170,6 +175,10 @@ def reconcile_settings(design: Design, max_effects: int | None = None,
     )
 
 
+class OverBudgetError(Exception):
+    """A fit stopped because the search's time budget ran out (caught by the search, never shown)."""
+
+
 # -- results ------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Reconciliation:
@@ -189,6 +198,7 @@ class Reconciliation:
     noise_models: tuple[Noise, ...] = ()  # per measurement: σ, ρ and what was assumed
     stopped: str = ""  # why the search stopped early ("" when it ran to the end)
     seconds: float = math.nan  # wall time of the search
+    findings: tuple[Finding, ...] = ()  # what the residual looks like in physical terms (diagnosis.py)
 
     def named_families(self) -> tuple[str, ...]:
         """The families of the named effects, in the order named."""
@@ -211,6 +221,8 @@ def reconcile(design: Design, measurements: Sequence[Measurement], settings: Set
     fitter = _Fitter(forward, design, settings.free)
     say("fitting the baseline")
     baseline = fitter.fit(())
+    if settings.time_budget is not None:  # the search ends in time for the tests and files after it
+        fitter.deadline = started + SEARCH_SHARE * settings.time_budget
     skipped = _skipped(design, measurements, settings)
     rounds: list[Round] = []
     current, stopped = baseline, ""
@@ -221,13 +233,17 @@ def reconcile(design: Design, measurements: Sequence[Measurement], settings: Set
             break
         candidates = []
         for i, effect_id in enumerate(pool, start=1):
-            if _over(settings, started):
+            say(f"round {len(rounds) + 1}: fitting {effect_id} ({i}/{len(pool)})")
+            tried = _try(fitter, current, effect_id) if not fitter.over() else None
+            if tried is None:
                 stopped = (f"stopped at the time budget of {settings.time_budget:g} s in round {len(rounds) + 1}, "
                            f"after {i - 1} of {len(pool)} candidates")
                 break
-            say(f"round {len(rounds) + 1}: fitting {effect_id} ({i}/{len(pool)})")
-            candidates.append(_try(fitter, current, effect_id))
+            candidates.append(tried)
         rounds.append(_round(fitter, current, candidates, settings.significance))
+        if not stopped and fitter.over():
+            stopped = (f"stopped at the time budget of {settings.time_budget:g} s in round {len(rounds)}, before its "
+                       "best candidate was confirmed")
         chosen = rounds[-1].chosen
         if chosen is not None:
             current = next(c.fit for c in rounds[-1].candidates if c.id == chosen)
@@ -235,19 +251,33 @@ def reconcile(design: Design, measurements: Sequence[Measurement], settings: Set
             break
     say("testing what is left")
     outcome, verdict, notes, final = judge(baseline, current, rounds, forward.measurements, stopped)
+    conductance = {c.name: 1.0 / (c.resistance + c.source_resistance) for c in design.geometry.coils
+                   if c.resistance + c.source_resistance > 0}
+    findings, verdict = _diagnosis(baseline, final, outcome, verdict, forward.measurements, fitter.noise,
+                                   conductance)
     return Reconciliation(design.name, tuple(measurements), tuple(n.sigma for n in fitter.noise), settings,
                           baseline, tuple(rounds), final, verdict, skipped, outcome, notes, fitter.noise, stopped,
-                          time.monotonic() - started)
+                          time.monotonic() - started, findings)
 
 
-def _over(settings: Settings, started: float) -> bool:
-    return settings.time_budget is not None and time.monotonic() - started > settings.time_budget
+def _diagnosis(baseline: ModelFit, final: ModelFit, outcome: str, verdict: str,
+               measurements: Sequence[Measurement], noise: Sequence[Noise],
+               conductance: dict[str, float]) -> tuple[tuple[Finding, ...], str]:
+    """(findings, verdict): what the final model's residual looks like unless it is explained or agrees, and
+    any unit slip on the baseline (named in the verdict too); `conductance`: coil → 1/R of its circuit (S)."""
+    slips = unit_slips(diagnose(measurements, [d.prediction for d in baseline.datasets], noise, conductance))
+    findings = () if outcome in ("agrees", "explained") else diagnose(
+        measurements, [d.prediction for d in final.datasets], noise, conductance)
+    findings = slips + tuple(f for f in findings if f not in slips)
+    if slips:
+        verdict += "; a unit slip is likely: " + "; ".join(f.describe() for f in slips)
+    return findings, verdict
 
 
 def _round(fitter: _Fitter, current: ModelFit, candidates: list[Candidate], significance: float) -> Round:
     """Rank `candidates`, name the best one that is both significant and practically large (refitted with every
     parameter), and record its forms, indistinguishable other families and negligible ones."""
-    candidates = sorted(candidates, key=lambda c: -c.delta_bic)
+    candidates = sorted(candidates, key=lambda c: (not c.ranked, -c.delta_bic))  # stuck or worse ones last
     eligible = [c for c in candidates if c.delta_bic >= significance and c.size is not None and c.size.practical]
     chosen_ids = {c.id for c in eligible}
     negligible = tuple(c.id for c in candidates if c.delta_bic >= significance and c.id not in chosen_ids
@@ -289,7 +319,7 @@ def _skipped(design: Design, measurements: Sequence[Measurement], settings: Sett
     return out
 
 
-def _try(fitter: _Fitter, current: ModelFit, effect_id: str) -> Candidate:
+def _try(fitter: _Fitter, current: ModelFit, effect_id: str) -> Candidate | None:
     """The current model plus one effect, only the new effect's parameters fitted (screening).
 
     On top of an eddy-current model, an effect that leaves the field alone is screened on the lumped model's
@@ -297,22 +327,41 @@ def _try(fitter: _Fitter, current: ModelFit, effect_id: str) -> Candidate:
     chosen one with full runs.
     """
     reference = fitter.reference_for(current, effect_id)
+    effects = current.effects + (effect_id,)
+    held = frozenset(current.values)
     try:
-        fit = fitter.fit(current.effects + (effect_id,), current.values, held=frozenset(current.values),
-                         reference=reference)
+        fit = fitter.fit(effects, current.values, held=held, reference=reference)
+        off = fitter.stuck(current, fit, effect_id)
+        if off and fitter.expensive(effects):  # one start only: screen again from the middle of its range
+            again = fitter.fit(effects, {**current.values, **fitter.middle(effect_id)}, held=held,
+                               reference=reference)
+            fit = again if again.bic < fit.bic else fit
+            off = fitter.stuck(current, fit, effect_id)
+        if held and not reference and not fitter.expensive(effects):  # cheap: refit the named effects with it
+            joint = fitter.fit(effects, fit.values, local=True)
+            if joint.bic < fit.bic:
+                fit, held = joint, frozenset()
+                off = fitter.stuck(current, fit, effect_id)
     except MrvalveError as exc:
         return Candidate(effect_id, None, -math.inf, f"could not be fitted: {exc}")
-    fit = replace(fit, intervals={**fit.intervals, **current.intervals})  # held: as fitted before
+    except OverBudgetError:
+        return None
+    if held:
+        fit = replace(fit, intervals={**fit.intervals, **current.intervals})  # held: as fitted before
     return Candidate(effect_id, fit, current.bic - fit.bic, SCREENED if reference else "",
-                     size=fitter.size(current, fit))
+                     size=fitter.size(current, fit), off=off)
 
 
 def _confirmed(fitter: _Fitter, current: ModelFit, screened: Candidate) -> Candidate:
     """`screened` evaluated with full eddy-current runs at its screened values (intervals as screened)."""
+    if fitter.over():
+        return Candidate(screened.id, None, -math.inf, "not confirmed: the time budget ran out")
     try:
         fit = fitter.fit(screened.fit.effects, screened.fit.values, held=frozenset(screened.fit.values))
     except MrvalveError as exc:
         return Candidate(screened.id, None, -math.inf, f"could not be confirmed: {exc}")
+    except OverBudgetError:
+        return Candidate(screened.id, None, -math.inf, "not confirmed: the time budget ran out")
     fit = replace(fit, intervals=screened.fit.intervals)
     return Candidate(screened.id, fit, current.bic - fit.bic, CONFIRMED, size=fitter.size(current, fit))
 
@@ -321,7 +370,7 @@ def _polished(fitter: _Fitter, current: ModelFit, screened: Candidate) -> Candid
     """The chosen candidate with every parameter of the model refitted together."""
     try:
         fit = fitter.fit(screened.fit.effects, screened.fit.values)
-    except MrvalveError:
+    except (MrvalveError, OverBudgetError):
         return screened
     if fit.bic > screened.fit.bic:
         return screened
@@ -343,6 +392,11 @@ class _Fitter:
         self.signal = [float(np.ptp(y)) or float(np.max(np.abs(y))) or 1.0 for y in self.data]
         self._cache: dict[tuple, dict[int, np.ndarray]] = {}
         self._reference: ModelFit | None = None
+        self.deadline: float | None = None  # time.monotonic() after which a fit stops (OverBudgetError)
+
+    def over(self) -> bool:
+        """Whether the search's deadline has passed."""
+        return self.deadline is not None and time.monotonic() > self.deadline
 
     def parameters(self, effects: tuple[str, ...]) -> list[tuple[str, Parameter]]:
         out = [(f.key, f.parameter(self.design.raw)) for f in self.free]
@@ -398,16 +452,18 @@ class _Fitter:
         return self._cache[key]
 
     def fit(self, effects: tuple[str, ...], start: dict[str, float] | None = None,
-            held: frozenset[str] = frozenset(), reference: ModelFit | None = None) -> ModelFit:
+            held: frozenset[str] = frozenset(), reference: ModelFit | None = None, local: bool = False) -> ModelFit:
         """Fit the parameters of `effects` (and the free ones), starting from `start`; `held` ones stay there.
-        With `reference`, predictions are the reference's plus the lumped model's change (see `_forward`)."""
+        With `reference`, predictions are the reference's plus the lumped model's change (see `_forward`);
+        `local`: from `start` alone (no other starts, no scan), to polish a fit already close."""
         self._reference = reference
         try:
-            return self._fit(effects, start, held)
+            return self._fit(effects, start, held, local)
         finally:
             self._reference = None
 
-    def _fit(self, effects: tuple[str, ...], start: dict[str, float] | None, held: frozenset[str]) -> ModelFit:
+    def _fit(self, effects: tuple[str, ...], start: dict[str, float] | None, held: frozenset[str],
+             local: bool = False) -> ModelFit:
         start = start or {}
         every = self.parameters(effects)
         params = [(name, p) for name, p in every if name not in held]
@@ -416,16 +472,16 @@ class _Fitter:
         box = _Box(params)
         u0 = box.unit([start.get(name, p.initial) for name, p in params])
         if params:
-            u, jac, cost = self._least_squares(effects, params, touched, u0, held_values, box)
+            u, jac, cost, fun = self._least_squares(effects, params, touched, u0, held_values, box, local)
         else:
-            u, jac, cost = u0, np.zeros((0, 0)), math.nan
+            u, jac, cost, fun = u0, np.zeros((0, 0)), math.nan, np.zeros(0)
         values = {**held_values, **box.values(u)}
         values = {name: values[name] for name, _ in every}
         everything = list(range(len(self.data)))
         predictions = dict(self.predict((), {}, everything)) if len(touched) < len(self.data) else {}
         if touched:
             predictions.update(self.predict(effects, values, touched))
-        intervals = self._intervals(params, box, u, jac, cost, touched)
+        intervals = self._intervals(params, box, u, jac, cost, touched, fun)
         intervals = {name: intervals.get(name, (values[name], values[name])) for name, _ in every}
         return self._model(effects, values, intervals, self.configured(effects, values), predictions)
 
@@ -433,6 +489,8 @@ class _Fitter:
         sizes = sum(len(self.data[k]) for k in touched)
 
         def whitened(u: np.ndarray) -> np.ndarray:
+            if self.over():
+                raise OverBudgetError
             values = {**held_values, **box.values(u)}
             try:
                 pred = self.predict(effects, values, touched)
@@ -442,17 +500,17 @@ class _Fitter:
 
         return whitened
 
-    def _least_squares(self, effects, params, touched, u0, held_values, box):
+    def _least_squares(self, effects, params, touched, u0, held_values, box, local=False):
         whitened = _Memo(self._whitened(effects, box, touched, held_values))
         eddy = self._reference is None and self._eddy(effects, touched)
-        expensive = eddy or any(EFFECTS[e].magnetic or EFFECTS[e].costly for e in effects)
+        expensive = self.expensive(effects)
 
         def cost(u: np.ndarray) -> float:
             return float(np.sum(robust_residuals(whitened(u)) ** 2))
 
-        starts = _starts(u0, expensive)
-        if len(u0) == 1 and not eddy:  # a coarse scan first: one-parameter effects are often far from their
-            # initial guess (each eddy-current σ costs solver runs, and its misfit is monotone on either side)
+        starts = _starts(u0, expensive or local)
+        if len(u0) == 1 and not eddy and not local:  # a coarse scan first: one-parameter effects are often far
+            # from their initial guess (each eddy-current σ costs solver runs; its misfit is monotone on either side)
             grid = starts + [np.array([u]) for u in np.linspace(INSIDE, 1.0 - INSIDE, 4 if expensive else 7)]
             starts = [min(grid, key=cost)]  # ties keep the given start
         best = None
@@ -462,7 +520,25 @@ class _Fitter:
                                 xtol=1e-6, ftol=1e-8)
             if best is None or res.cost < best.cost:
                 best = res
-        return best.x, best.jac, float(best.cost)
+        return best.x, best.jac, float(best.cost), np.asarray(best.fun)
+
+    def expensive(self, effects: tuple[str, ...]) -> bool:
+        """Whether a fit of `effects` needs field solutions or eddy-current runs per prediction (one start)."""
+        eddy = self._reference is None and self._eddy(effects, self.touched(effects))
+        return eddy or any(EFFECTS[e].magnetic or EFFECTS[e].costly for e in effects)
+
+    def stuck(self, current: ModelFit, fit: ModelFit, effect_id: str) -> str:
+        """Why `effect_id` in `fit` does not count (a parameter on a bound of its range while the prediction moves
+        by less than PRACTICAL_NOISE σ from `current`: switched off), or ""."""
+        at = [f"{p.name} = {fit.values[f'{effect_id}.{p.name}']:.3g}" for p in EFFECTS[effect_id].parameters
+              if _on_bound(p, fit.values[f"{effect_id}.{p.name}"])]
+        if not at or self.size(current, fit).sigmas >= PRACTICAL_NOISE:
+            return ""
+        return f"stuck at the bound of its range ({', '.join(at)}), where it changes nothing that matters"
+
+    def middle(self, effect_id: str) -> dict[str, float]:
+        """The middle of each parameter's fitting range of `effect_id` (config units)."""
+        return {f"{effect_id}.{p.name}": p.from_fit(0.5 * sum(p.fit_bounds)) for p in EFFECTS[effect_id].parameters}
 
     def _eddy(self, effects, touched) -> bool:
         """True when a prediction needs eddy-current runs (a step under the transient response)."""
@@ -470,20 +546,36 @@ class _Fitter:
         transient = "eddy_currents" in effects or self.forward.base.raw.get("response", {}).get("model") == "transient"
         return bool(kinds & STEPS) and transient
 
-    def _intervals(self, params, box, u, jac, cost, touched) -> dict[str, tuple[float, float]]:
-        """95 % intervals from the Jacobian of the whitened residuals, scaled by the reduced χ² and the noise's
-        variance inflation."""
+    def _intervals(self, params, box, u, jac, cost, touched, whitened) -> dict[str, tuple[float, float]]:
+        """95 % intervals from the Jacobian of the whitened residuals, each measurement's rows deflated by its
+        variance inflation (`_inflation`), scaled by the reduced χ², with the Student-t quantile of the points'
+        effective number less the parameters (the reduced χ², not σ, sets the scale: σ's dof does not enter)."""
         if not params:
             return {}
-        n = sum(len(self.data[k]) for k in touched)
-        inflation = sum(len(self.data[k]) * self.noise[k].inflation for k in touched) / max(n, 1)
-        scale = 2.0 * cost / max(n - len(params), 1) * inflation
-        cov = np.linalg.pinv(jac.T @ jac) * scale
+        sizes = [len(self.data[k]) for k in touched]
+        n = sum(sizes)
+        parts = np.split(np.asarray(whitened), np.cumsum(sizes)[:-1]) if len(whitened) == n else [None] * len(sizes)
+        inflations = [self._inflation(k, r) for k, r in zip(touched, parts, strict=True)]
+        n_eff = sum(size / f for size, f in zip(sizes, inflations, strict=True))
+        scale = 2.0 * cost / max(n - len(params), 1)
+        quantile = float(stats.t.isf(CI_P / 2, max(n_eff - len(params), 1.0)))
+        rows = np.repeat(1.0 / np.sqrt(inflations), sizes)[:, None]  # each point's information / its inflation
+        cov = np.linalg.pinv((jac * rows).T @ (jac * rows)) * scale
         out = {}
         for j, (name, _) in enumerate(params):
             sd = math.sqrt(max(cov[j, j], 0.0))
-            out[name] = (box.value(j, max(u[j] - CI_Z * sd, 0.0)), box.value(j, min(u[j] + CI_Z * sd, 1.0)))
+            out[name] = (box.value(j, max(u[j] - quantile * sd, 0.0)), box.value(j, min(u[j] + quantile * sd, 1.0)))
         return out
+
+    def _inflation(self, k: int, whitened: np.ndarray | None) -> float:
+        """Variance inflation of a mean of measurement `k`'s residuals: the noise's, or, where the fitted model
+        leaves residuals that run together along x (a model-form misfit), (1 + r)/(1 − r) of their lag-1
+        correlation r along each series, whichever is larger."""
+        noise = self.noise[k].inflation
+        if whitened is None:
+            return noise
+        r = series_correlation(self.forward.measurements[k], whitened)
+        return max(noise, (1.0 + r) / (1.0 - r))
 
     def size(self, current: ModelFit, fit: ModelFit) -> Size:
         """How far `fit` moves the predictions from `current` (see `Size`)."""
@@ -582,6 +674,13 @@ class _Memo:
             shifted[j] += h
             columns.append((self.fun(shifted) - f0) / h)
         return np.column_stack(columns)
+
+
+def _on_bound(p: Parameter, value: float) -> bool:
+    """Whether `value` lies within BOUND_TOLERANCE of either bound of `p` on its unit box."""
+    lo, hi = p.fit_bounds
+    u = (p.to_fit(value) - lo) / (hi - lo)
+    return u <= BOUND_TOLERANCE or u >= 1.0 - BOUND_TOLERANCE
 
 
 def _starts(u0: np.ndarray, expensive: bool) -> list[np.ndarray]:

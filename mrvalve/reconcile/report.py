@@ -111,7 +111,7 @@ def summary(rec: Reconciliation) -> dict:
                              "gap": _num(c.fit.gap) if c.fit else None,
                              "parameters": {k.split(".", 1)[1]: _num(v) for k, v in c.fit.values.items()
                                             if k.startswith(c.id + ".")} if c.fit else {},
-                             "note": c.note,
+                             "note": c.note, "off": c.off or None, "ranked": c.ranked,
                              "change_sigma": _num(c.size.sigmas) if c.size else None,
                              "change_of_signal": _num(c.size.signal) if c.size else None} for c in r.candidates],
              "chosen": r.chosen, "named": r.chosen is not None and r.chosen in rec.final.effects,
@@ -119,6 +119,8 @@ def summary(rec: Reconciliation) -> dict:
             for r in rec.rounds
         ],
         "not_applicable": dict(rec.skipped),
+        "diagnosis": [{"measurement": f.measurement, "pattern": f.pattern, "could_be": list(f.causes),
+                       "check_unit_of": f.unit_check or None, "text": f.describe()} for f in rec.findings],
         "significance_delta_bic": rec.settings.significance,
     }
 
@@ -211,6 +213,8 @@ def report_text(info: dict) -> str:
                   "| effect | ΔBIC | gap (σ) | fitted |", "|---|---:|---:|---|"]
         for c in r["candidates"]:
             fitted = ", ".join(f"{n} = {v:.4g}" for n, v in c["parameters"].items()) or c["note"]
+            fitted += f" ({c['off']})" if c["off"] else "" if c["ranked"] or not c["parameters"] else \
+                " (worse than without it)"
             gap = f"{c['gap']:.2f}" if c["gap"] is not None else "–"
             dbic = f"{c['delta_bic']:.1f}" if c["delta_bic"] is not None else "–"
             mark = "" if c["id"] != r["chosen"] else " **named**" if r["named"] else " (best, not named)"
@@ -253,6 +257,8 @@ def report_text(info: dict) -> str:
         lines.append(f"| {m['file']} | {b['unit']} | {b['rms']:.4g} | {b['max']:.4g} | {a['rms']:.4g} | "
                      f"{a['max']:.4g} | {b['normalised_rms']:.2f} | {a['normalised_rms']:.2f} |")
     lines.append(f"| **all** | | | | | | {info['gap_before']:.2f} | {info['gap_after']:.2f} |")
+    if info["diagnosis"]:
+        lines += ["", "## What the residual looks like", ""] + [f"- {f['text']}" for f in info["diagnosis"]]
     if info["regions_after"]:
         lines += ["", "## Still systematic after reconciliation", ""] + [f"- {r}" for r in info["regions_after"]]
     if info["not_applicable"]:

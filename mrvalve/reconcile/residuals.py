@@ -58,11 +58,16 @@ from dataclasses import dataclass
 from functools import singledispatch
 
 import numpy as np
+from scipy import stats
 from scipy.optimize import brentq
 
 from .measured import FieldCurve, FlowCurve, Measurement, Step
 
 Z_SYSTEMATIC = 4.0
+_P_SYSTEMATIC = math.erfc(Z_SYSTEMATIC / math.sqrt(2))  # its two-sided normal probability (6.3e-5)
+M_SCALE_EFFICIENCY = 0.72  # of the Huber M-scale (c = SCALE_C) at the Gaussian: its dof per independent square
+GAP_P = 0.01  # probability that noise alone exceeds `Gap.spread`
+MAX_OVERLAP = 400  # deviations per series sampled for σ's degrees of freedom
 MAD_SCALE = 1.4826  # σ / median |x| for Gaussian x
 HUBER = 2.5  # Huber cut-off of whitened residuals (σ units): fit, gap and region means
 SCALE_C = 1.5  # cut-off of the M-scale of the differences (σ units)
@@ -96,6 +101,13 @@ class Noise:
     inflation: float = 1.0  # variance of a mean of n points × n / σ²: (1 + ρ)/(1 − ρ)
     given: bool = False  # σ came with the data
     assumed: str = ""  # one sentence for the report
+    dof: float = math.inf  # σ's effective degrees of freedom (its estimate's σ²·χ²_ν/ν); inf when given
+
+    @property
+    def z_limit(self) -> float:
+        """|z| beyond which a bin is systematic: the Student-t quantile with σ's `dof` at the two-sided
+        probability of Z_SYSTEMATIC under the normal (σ known), so a low σ of a short record raises no alarm."""
+        return z_limit(self.dof)
 
 
 # -- differences ----------------------------------------------------------------------------------
@@ -106,27 +118,47 @@ class _Differences:
     d: np.ndarray  # (m,) deviations, the data's unit
     w: np.ndarray  # (m, 5) weights (zero-padded for chords)
     lag: np.ndarray  # (m, 5, 5) |index differences| between the stencil's samples
+    at: np.ndarray  # (m, 5) the samples' indices in their series (0 where the weight is)
 
     def variance(self, rho: float) -> np.ndarray:
         """Var(d)/σ² of each deviation under AR(1) noise of lag-1 correlation `rho`."""
         return np.einsum("ij,ik,ijk->i", self.w, self.w, rho**self.lag)
 
     def join(self, other: _Differences) -> _Differences:
-        return _Differences(np.r_[self.d, other.d], np.vstack([self.w, other.w]), np.vstack([self.lag, other.lag]))
+        return _Differences(np.r_[self.d, other.d], np.vstack([self.w, other.w]), np.vstack([self.lag, other.lag]),
+                            np.vstack([self.at, other.at]))
+
+    def subset(self, keep: np.ndarray) -> _Differences:
+        return _Differences(self.d[keep], self.w[keep], self.lag[keep], self.at[keep])
+
+    def overlap(self, n: int, rho: float) -> float:
+        """Σᵢⱼ corr(dᵢ, dⱼ)² of these deviations of one series of `n` samples under AR(1) `rho` (m for
+        independent ones): their squares count as m²/Σ corr² independent ones. Long series are sampled."""
+        m = len(self.d)
+        if m == 0:
+            return 0.0
+        take = np.linspace(0, m - 1, min(m, MAX_OVERLAP)).round().astype(int)
+        weights = np.zeros((len(take), n))
+        np.add.at(weights, (np.repeat(np.arange(len(take)), 5), self.at[take].ravel()), self.w[take].ravel())
+        lags = np.abs(np.subtract.outer(np.arange(n), np.arange(n)))
+        cov = weights @ (rho**lags if rho > 0 else np.eye(n)) @ weights.T
+        sd = np.sqrt(np.diag(cov))
+        return float(np.sum((cov / np.outer(sd, sd)) ** 2)) * m / len(take)
 
 
 def _stencils(x: np.ndarray, y: np.ndarray, stride: int = 1) -> _Differences:
     """Each point's deviation from the Lagrange interpolant through its neighbours `stride` samples apart:
     two on each side (cubic) for series of ≥ MIN_CUBIC_POINTS, else one (chord); chords also where
-    repeated abscissae leave no cubic."""
+    repeated abscissae leave no cubic; and the differences of replicates (samples at one x)."""
     cubic = _lagrange(x, y, stride, (-2, -1, 1, 2)) if len(x) >= MIN_CUBIC_POINTS else None
     chord = _lagrange(x, y, stride, (-1, 1))
     if cubic is None:
-        return chord[0]
-    diffs, centres = cubic
-    missing = np.isin(chord[1], np.arange(2 * stride, len(x) - 2 * stride)) & ~np.isin(chord[1], centres)
-    extra = chord[0]
-    return diffs.join(_Differences(extra.d[missing], extra.w[missing], extra.lag[missing]))
+        diffs = chord[0]
+    else:
+        diffs, centres = cubic
+        missing = np.isin(chord[1], np.arange(2 * stride, len(x) - 2 * stride)) & ~np.isin(chord[1], centres)
+        diffs = diffs.join(chord[0].subset(missing))
+    return diffs.join(_replicates(x, y)) if stride == 1 else diffs
 
 
 def _lagrange(x: np.ndarray, y: np.ndarray, stride: int, offsets: tuple[int, ...]) -> tuple[_Differences, np.ndarray]:
@@ -148,7 +180,17 @@ def _lagrange(x: np.ndarray, y: np.ndarray, stride: int, offsets: tuple[int, ...
     where = np.zeros((len(centres), 5))
     w[:, 0], where[:, 0] = 1.0, centres
     w[:, 1:1 + len(offsets)], where[:, 1:1 + len(offsets)] = -ell, at
-    return _Differences(d, w, np.abs(where[:, :, None] - where[:, None, :])), centres
+    return _Differences(d, w, np.abs(where[:, :, None] - where[:, None, :]), where.astype(int)), centres
+
+
+def _replicates(x: np.ndarray, y: np.ndarray) -> _Differences:
+    """Differences of neighbouring samples at the same x (repeated set points): y₂ − y₁, free of the signal."""
+    i = np.nonzero(np.diff(x) == 0)[0]
+    w = np.zeros((len(i), 5))
+    where = np.zeros((len(i), 5))
+    w[:, 0], w[:, 1] = 1.0, -1.0
+    where[:, 0], where[:, 1] = i + 1, i
+    return _Differences(y[i + 1] - y[i], w, np.abs(where[:, :, None] - where[:, None, :]), where.astype(int))
 
 
 def _m_scale(u: np.ndarray, c: float = SCALE_C) -> float:
@@ -249,6 +291,7 @@ def noise_model(m: Measurement) -> Noise:
     rho: float | None = _rho(x, y, long) if long else 0.0
     r = rho or 0.0
     sigma = _m_scale(pooled.d / np.sqrt(pooled.variance(r))) if len(pooled.d) else math.nan
+    dof = _dof(diffs, [len(rows) for rows in series], r)
     floor = 1e-9 * ((float(np.max(np.abs(y))) if len(y) else 0.0) or 1.0)
     given = getattr(m, "noise", None)
     at_floor = not (math.isfinite(sigma) and sigma > floor)
@@ -259,19 +302,38 @@ def noise_model(m: Measurement) -> Noise:
     elif at_floor:
         sigma = floor
     inflation = (1 + r) / (1 - r)
+    dof = math.inf if given is not None else dof
     return Noise(sigma, r, inflation, given is not None,
-                 _assumed(given is not None, at_floor, series, long, rho, r, inflation))
+                 _assumed(given is not None, at_floor, series, long, rho, r, inflation, dof), dof)
+
+
+def _dof(diffs: list[_Differences], sizes: list[int], rho: float) -> float:
+    """Effective degrees of freedom of σ pooled from the deviations `diffs` of series of `sizes` samples:
+    M_SCALE_EFFICIENCY × m²/Σ corr² (overlapping stencils share samples; series are independent)."""
+    m = sum(len(d.d) for d in diffs)
+    overlap = sum(d.overlap(n, rho) for d, n in zip(diffs, sizes, strict=True))
+    return M_SCALE_EFFICIENCY * m * m / overlap if overlap > 0 else 0.0
+
+
+def z_limit(dof: float) -> float:
+    """Student-t quantile (σ's `dof` degrees of freedom) at the two-sided probability of Z_SYSTEMATIC under the
+    normal; Z_SYSTEMATIC for a σ known exactly, inf for none (dof ≤ 0)."""
+    if not dof > 0:
+        return math.inf
+    if not math.isfinite(dof) or dof > 1e6:
+        return Z_SYSTEMATIC
+    return float(stats.t.isf(_P_SYSTEMATIC / 2, dof))
 
 
 def _join(diffs: list[_Differences]) -> _Differences:
-    out = _Differences(np.zeros(0), np.zeros((0, 5)), np.zeros((0, 5, 5)))
+    out = _Differences(np.zeros(0), np.zeros((0, 5)), np.zeros((0, 5, 5)), np.zeros((0, 5), dtype=int))
     for d in diffs:
         out = out.join(d)
     return out
 
 
 def _assumed(given: bool, at_floor: bool, series: list[np.ndarray], long: list[np.ndarray], rho: float | None,
-             r: float, inflation: float) -> str:
+             r: float, inflation: float, dof: float) -> str:
     """The report's sentence on how σ and ρ were obtained."""
     points = sum(len(s) for s in series)
     cubic = any(len(s) >= MIN_CUBIC_POINTS for s in series)
@@ -282,7 +344,8 @@ def _assumed(given: bool, at_floor: bool, series: list[np.ndarray], long: list[n
     elif at_floor:
         text = f"no noise in the data ({of}): σ at the numerical floor"
     else:
-        text = f"σ from {how} of {of}"
+        text = f"σ from {how} of {of} ({dof:.3g} degrees of freedom: a bin is systematic beyond |z| = " \
+               f"{z_limit(dof):.3g})"
     if not long:
         text += f", ρ = 0 (no series of ≥ {MIN_RHO_POINTS} points)"
     elif rho is None:
@@ -305,6 +368,19 @@ def _sigma(noise: Noise | float) -> float:
 
 def _inflation(noise: Noise | float) -> float:
     return noise.inflation if isinstance(noise, Noise) else 1.0
+
+
+def series_correlation(m: Measurement, r: np.ndarray) -> float:
+    """Lag-1 autocorrelation of residuals `r` of `m` along each of its series in x order, pooled, clipped to
+    [0, RHO_MAX]; 0 with fewer than 3 points in every series."""
+    num = den = 0.0
+    for rows in _groups(m):
+        e = np.asarray(r, dtype=float)[rows]  # not centred: an offset along a series is a correlation too
+        if len(e) < 3:
+            continue
+        num += float(np.dot(e[:-1], e[1:]))
+        den += float(np.dot(e, e))
+    return float(np.clip(num / den, 0.0, RHO_MAX)) if den > 0 else 0.0
 
 
 # -- series ------------------------------------------------------------------------------------------
@@ -445,6 +521,14 @@ class Gap:
     noise: float  # σ
     runs_z: float  # Wald–Wolfowitz runs test of the residual signs: ≪ −3 means long same-sign stretches
     robust: float = math.nan  # RMS of the Huber pseudo-residuals of residual/σ (σ units)
+    dof: float = math.inf  # σ's effective degrees of freedom
+    inflation: float = 1.0  # of the noise's variance of a mean (its points count as n/inflation)
+
+    @property
+    def spread(self) -> float:
+        """The normalised gap that noise alone exceeds with probability GAP_P: sqrt of the F quantile with
+        n/inflation and σ's dof degrees of freedom (1 for σ known and many points)."""
+        return gap_spread(self.n / self.inflation, self.dof)
 
     @property
     def normalised(self) -> float:
@@ -462,7 +546,21 @@ def gap(residual: np.ndarray, noise: Noise | float, order: np.ndarray | None = N
         r = r[order]
     sigma = _sigma(noise)
     robust = float(np.sqrt(np.mean(robust_residuals(r / sigma) ** 2))) if len(r) and sigma > 0 else math.nan
-    return Gap(len(r), float(np.sqrt(np.mean(r**2))), float(np.max(np.abs(r))), sigma, runs_z(r), robust)
+    dof = noise.dof if isinstance(noise, Noise) else math.inf
+    return Gap(len(r), float(np.sqrt(np.mean(r**2))), float(np.max(np.abs(r))), sigma, runs_z(r), robust, dof,
+               _inflation(noise))
+
+
+def gap_spread(n_eff: float, dof: float) -> float:
+    """sqrt(F⁻¹(1 − GAP_P; n_eff, dof)): the normalised RMS of `n_eff` independent noise points that a σ of
+    `dof` degrees of freedom lets noise alone exceed with probability GAP_P."""
+    if not n_eff > 0:
+        return math.inf
+    if not dof > 0:
+        return math.inf
+    if not math.isfinite(dof) or dof > 1e6:
+        return math.sqrt(float(stats.chi2.isf(GAP_P, n_eff)) / n_eff)
+    return math.sqrt(float(stats.f.isf(GAP_P, n_eff, dof)))
 
 
 def runs_z(r: np.ndarray) -> float:
@@ -526,13 +624,14 @@ def systematic_regions(m: Measurement, model: np.ndarray, noise: Noise | float,
     """
     y, x = observed(m), abscissa(m)
     residual = np.asarray(model) - y
+    limit = noise.z_limit if isinstance(noise, Noise) else Z_SYSTEMATIC
     out: list[Region] = []
     for rows in _groups(m):
         runs: list[list[np.ndarray]] = []
         previous = 0.0
         for b in (rows[b] for b in _bins(m, x[rows])):
             z = _z(residual[b], noise)
-            if abs(z) <= Z_SYSTEMATIC:
+            if abs(z) <= limit:
                 previous = 0.0
                 continue
             if np.sign(z) == previous:

@@ -75,6 +75,13 @@ class Candidate:
     delta_bic: float  # BIC(current) − BIC(with it); > 0 is better
     note: str = ""  # why it was skipped
     size: Size | None = None
+    off: str = ""  # why it cannot count: stuck at a bound where it changes nothing that matters ("" if not)
+
+    @property
+    def ranked(self) -> bool:
+        """Whether it may be called the best of its round: fitted, not stuck at its bound, better than the
+        model it was added to (ΔBIC > 0)."""
+        return self.fit is not None and not self.off and self.delta_bic > 0.0
 
     @property
     def family(self) -> str:

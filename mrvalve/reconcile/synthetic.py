@@ -50,16 +50,26 @@ PLAUSIBLE: dict[str, dict[str, tuple[float, float]]] = {
     "flow_field_loss_exponent": {"Q_c_lps": (0.1, 0.4), "m": (1.6, 2.5)},
     "flow_field_loss_exponential": {"Q_c_lps": (0.25, 1.0)},
     "chain_formation_two_time": {"tau_ms": (1.0, 4.0), "slow_ratio": (5.0, 20.0), "slow_fraction": (0.25, 0.5)},
+    # sensor calibration: a gain 3–10 % off either way (see draw_strength), an offset of either sign
+    "pressure_sensor_gain": {"gain": (1.03, 1.1)},
+    "current_sensor_gain": {"gain": (1.03, 1.1)},
+    "current_sensor_gain_offset": {"gain": (1.03, 1.1), "offset_mA": (20.0, 80.0)},
+    "flow_meter_gain": {"gain": (1.03, 1.1)},
 }
 
 
 def draw_strength(effect_id: str, rng: np.random.Generator) -> dict[str, float]:
-    """Random parameter values for a hidden effect (log-uniform over PLAUSIBLE; the offset's sign is random)."""
+    """Random parameter values for a hidden effect (log-uniform over PLAUSIBLE; an offset's sign, and whether a
+    gain reads high or low, are random)."""
     out = {}
     for name, (lo, hi) in PLAUSIBLE[effect_id].items():
         out[name] = float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
     if effect_id == "friction_offset":
         out["dp0_bar"] *= float(rng.choice([-1.0, 1.0]))
+    if "gain" in out and rng.random() < 0.5:  # reading low as often as high
+        out["gain"] = 1.0 / out["gain"]
+    if "offset_mA" in out:
+        out["offset_mA"] *= float(rng.choice([-1.0, 1.0]))
     return out
 
 
@@ -180,6 +190,10 @@ HIDDEN_EFFECT_CASES: dict[str, tuple[str, tuple[str, ...]]] = {
     "current_sensor_lag": ("configs/original_single_coil.yaml", STEPS),
     "pressure_sensor_dead_time": ("configs/original_single_coil.yaml", STEPS),
     "pressure_sensor_lag": ("configs/original_single_coil.yaml", STEPS),
+    "pressure_sensor_gain": ("configs/original_single_coil.yaml", STATIC),
+    "flow_meter_gain": ("configs/original_single_coil.yaml", STATIC),
+    "current_sensor_gain": ("configs/dual_coil_051.yaml", (CurrentStep.kind,)),
+    "current_sensor_gain_offset": ("configs/dual_coil_051.yaml", (CurrentStep.kind,)),
 }
 """Which valve and which rig tests reveal each effect: the campaigns of the hidden-effect tests and benchmark."""
 

@@ -105,17 +105,23 @@ def judge(baseline: ModelFit, final: ModelFit, rounds: Sequence[Round], measurem
 
 
 def _shaped(fit: ModelFit) -> list[str]:
-    """The measurements whose residual is above the noise with signs that run in long stretches (a shape)."""
-    return [d.label for d in fit.datasets if d.gap.normalised > AT_NOISE and d.gap.runs_z < RUNS_Z]
+    """The measurements whose residual is above the noise (AT_NOISE, or what σ's uncertainty lets noise reach:
+    `Gap.spread`) with signs that run in long stretches (a shape)."""
+    return [d.label for d in fit.datasets if d.gap.normalised > max(AT_NOISE, d.gap.spread)
+            and d.gap.runs_z < RUNS_Z]
 
 
 def _unexplained(baseline: ModelFit, rounds: Sequence[Round]) -> str:
     text = (f"unexplained: no effect in the library explains the gap (gap {baseline.gap:.2f} σ, "
             f"{len(baseline.regions)} systematic regions)")
     tried = [c for r in rounds[:1] for c in r.candidates if c.fit is not None]
-    if tried:
-        best = tried[0]
+    ranked = [c for c in tried if c.ranked]
+    if ranked:
+        best = ranked[0]
         text += f"; the best candidate, {best.id}, reaches {best.fit.gap:.2f} σ (ΔBIC {best.delta_bic:.1f})"
+    elif tried:
+        text += (f"; none of the {len(tried)} candidates improves on the baseline: each is worse by BIC or stuck "
+                 "at the bound of its range where it changes nothing")
     return text
 
 

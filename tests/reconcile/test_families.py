@@ -51,7 +51,7 @@ def test_families_hold_their_forms_and_the_original_ids_stay():
         forms = [EFFECTS[i].form for i in ids]
         assert all(EFFECTS[i].family_id == family for i in ids)
         assert len(ids) == 1 or (all(forms) and len(set(forms)) == len(forms)), family
-        assert family in ("current_sensor", "pressure_sensor") or all(EFFECTS[i].observe is None for i in ids)
+        assert len({EFFECTS[i].observe is None for i in ids}) == 1, family  # all on the reading, or none
         assert len({EFFECTS[i].touches for i in ids}) == 1, family  # the forms change the same measurements
 
 
