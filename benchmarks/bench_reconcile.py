@@ -59,8 +59,7 @@ from pathlib import Path
 import numpy as np
 from joblib import Parallel, delayed
 
-from mrvalve import reconcile
-from mrvalve.reconcile.fit import reconcile_settings
+from mrvalve.reconcile.fit import reconcile_settings, run_reconcile
 from mrvalve.reconcile.synthetic import (
     HIDDEN_EFFECT_CASES,
     NULL_CASES,
@@ -95,7 +94,7 @@ def run(which: str, kinds: tuple[str, ...], hidden_ids: tuple[str, ...], noise: 
     hidden = {e: draw_strength(e, rng) for e in hidden_ids}
     t0 = time.perf_counter()
     data = synthesise(design, campaign(design, kinds), hidden, noise, rng, CACHE)
-    rec = reconcile(design, data, reconcile_settings(design), cache_dir=CACHE)
+    rec = run_reconcile(design, data, reconcile_settings(design), cache_dir=CACHE)
     named = list(rec.final.effects)
     twins = {a for r in rec.rounds for a in r.alternatives}
     identified = len(named) == len(hidden) and set(hidden) <= set(named) | twins
@@ -218,7 +217,7 @@ def run_case(case: hf.Case, level: float, seed: int) -> dict:
     generated = time.perf_counter() - t0
     cache = hf.cache_folder(CACHE, case.campaign)
     t0 = time.perf_counter()
-    rec = reconcile(design, data, reconcile_settings(design), cache_dir=cache)
+    rec = run_reconcile(design, data, reconcile_settings(design), cache_dir=cache)
     seconds = time.perf_counter() - t0
     named = families(rec)
     twins = {a for r in rec.rounds for a in r.alternatives}
@@ -300,7 +299,7 @@ def coverage_case(source: str, name: str, level: float, seed: int) -> list[dict]
         hidden, cache = drawn[name], hf.cache_folder(CACHE, case.campaign)
     t0 = time.process_time()
     settings = replace(reconcile_settings(design), candidates=(effect,))  # that form alone, not its family
-    rec = reconcile(design, data, settings, cache_dir=cache)
+    rec = run_reconcile(design, data, settings, cache_dir=cache)
     seconds = time.process_time() - t0
     rows = []
     for k, p in keys.items():

@@ -9,7 +9,7 @@ The public API follows the data's one-way flow::
     table = mrvalve.build_table(design, mrvalve.point_solver(design)) # → Table over coil currents
     evaluation = mrvalve.evaluate(design, table)                      # → ΔP(Q), responses, requirements
 
-and on to `run_sweep`, `run_optimisation` and `reconcile`. Each name loads its
+and on to `run_sweep`, `run_optimisation` and `run_reconcile`. Each name loads its
 module on first use, so ``import mrvalve`` (and the command line) stays fast.
 """
 
@@ -37,7 +37,7 @@ _WHERE = {  # public name → the module that defines it
     "TransientResult": "magnetics.transient", "SwitchOff": "magnetics.transient",
     "run_sweep": "studies.sweep", "load_sweep": "studies.sweepspec",
     "run_optimisation": "studies.optimise",
-    "read_measurements": "reconcile.measured", "reconcile": "reconcile.fit",
+    "read_measurements": "reconcile.measured", "run_reconcile": "reconcile.fit",
     "Reconciliation": "reconcile.fit",
 }
 
@@ -46,7 +46,7 @@ __all__ = [
     "MrvalveError", "MrvalveWarning", "Reconciliation", "SwitchOff", "Table", "TransientResult", "build_table",
     "cached_table", "current_axes", "design_from_dict", "eddy_current_model", "eval_spec", "evaluate",
     "evaluation_summary", "load_design", "load_library", "load_sweep", "load_table", "point_solver",
-    "read_measurements", "reconcile", "run_optimisation", "run_sweep", "save_table", "simulate_step",
+    "read_measurements", "run_optimisation", "run_reconcile", "run_sweep", "save_table", "simulate_step",
     "solve_design", "with_currents",
 ]  # = __version__ and the keys of _WHERE (tests/test_architecture.py checks)
 
@@ -62,7 +62,7 @@ if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names load lazi
     from .magnetics.solution import FieldSolution
     from .magnetics.transient import SwitchOff, TransientResult
     from .materials import Material, load_library
-    from .reconcile.fit import Reconciliation, reconcile
+    from .reconcile.fit import Reconciliation, run_reconcile
     from .reconcile.measured import read_measurements
     from .solve import point_solver, solve_design
     from .studies.optimise import run_optimisation

@@ -670,8 +670,7 @@ def reconcile(
 ) -> None:
     """Find where model and measurements disagree, name the missing effect, add it and show the gap shrink."""
     from .io.files import folder_lock
-    from .reconcile.fit import reconcile as run_reconcile
-    from .reconcile.fit import reconcile_settings
+    from .reconcile.fit import reconcile_settings, run_reconcile
     from .reconcile.measured import read_measurements
     from .reconcile.report import summary
 

@@ -141,3 +141,19 @@ def test_the_public_api_names_exist():
     assert sorted(mrvalve.__all__) == sorted(["__version__", *mrvalve._WHERE])
     for name in mrvalve.__all__:
         assert getattr(mrvalve, name) is not None, name
+
+
+def test_no_public_name_is_shadowed_by_a_subpackage():
+    """A top-level name is never also a subpackage: once `mrvalve.reconcile.measured` is imported, the
+    attribute `mrvalve.reconcile` is the subpackage, so a function of that name would turn into a module
+    (`from mrvalve import reconcile` then called a module)."""
+    import pkgutil
+
+    import mrvalve
+
+    subpackages = {m.name for m in pkgutil.iter_modules(mrvalve.__path__)}
+    assert not subpackages & set(mrvalve.__all__), subpackages & set(mrvalve.__all__)
+    code = ("import mrvalve.reconcile.measured, mrvalve; "
+            "from mrvalve import run_reconcile; print(callable(run_reconcile))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "True"

@@ -209,7 +209,7 @@ class Reconciliation:
 Progress = Callable[[str], None]
 
 
-def reconcile(design: Design, measurements: Sequence[Measurement], settings: Settings | None = None,
+def run_reconcile(design: Design, measurements: Sequence[Measurement], settings: Settings | None = None,
               cache_dir=None, progress: Progress | None = None) -> Reconciliation:
     """Run the whole reconciliation of `design` against `measurements` (see the module text)."""
     from .verdict import judge

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import shipped
 
-from mrvalve.reconcile.fit import reconcile, reconcile_settings
+from mrvalve.reconcile.fit import reconcile_settings, run_reconcile
 from mrvalve.reconcile.measured import FlowCurve
 from mrvalve.reconcile.sensors import flow_gain, gain
 from mrvalve.reconcile.synthetic import campaign, case_design, synthesise
@@ -43,7 +43,7 @@ def test_a_hidden_calibration_error_is_named(effect_id, values, which, kinds, ot
     design = case_design(which)
     rng = np.random.default_rng(3)
     data = synthesise(design, campaign(design, kinds, flows=12), {effect_id: values}, 0.005, rng, cache)
-    rec = reconcile(design, data, reconcile_settings(design, candidates=[effect_id, *others]), cache_dir=cache)
+    rec = run_reconcile(design, data, reconcile_settings(design, candidates=[effect_id, *others]), cache_dir=cache)
     assert rec.final.effects == (effect_id,), rec.verdict
     assert rec.outcome == "explained", rec.verdict
     (name, true), = values.items()

@@ -11,7 +11,7 @@ import pytest
 import shipped
 
 from mrvalve.reconcile.diagnosis import diagnose
-from mrvalve.reconcile.fit import reconcile, reconcile_settings
+from mrvalve.reconcile.fit import reconcile_settings, run_reconcile
 from mrvalve.reconcile.measured import CurrentStep, FieldCurve, FlowCurve, PressureStep
 from mrvalve.reconcile.residuals import noise_model, observed
 from mrvalve.reconcile.synthetic import campaign, case_design, synthesise
@@ -126,7 +126,7 @@ def test_the_verdict_names_the_column_of_a_unit_slip(clean):
     design, cache, data = clean
     step = _of(data, CurrentStep)
     milli = _noisy(step, 1000 * observed(step))
-    rec = reconcile(design, (milli,), reconcile_settings(design, candidates=["source_resistance"]), cache_dir=cache)
+    rec = run_reconcile(design, (milli,), reconcile_settings(design, candidates=["source_resistance"]), cache_dir=cache)
     assert "a unit slip is likely" in rec.verdict and "current column" in rec.verdict, rec.verdict
     assert rec.findings and rec.findings[0].unit_check
 

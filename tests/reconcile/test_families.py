@@ -19,7 +19,7 @@ from mrvalve.evaluation.spec import eval_spec
 from mrvalve.hydraulics.rheology import Viscosity
 from mrvalve.io.config import design_from_dict, load_design
 from mrvalve.reconcile.effects import EFFECTS, FAMILIES
-from mrvalve.reconcile.fit import INDISTINGUISHABLE, reconcile, reconcile_settings
+from mrvalve.reconcile.fit import INDISTINGUISHABLE, reconcile_settings, run_reconcile
 from mrvalve.reconcile.forward import Forward
 from mrvalve.reconcile.synthetic import HIDDEN_EFFECT_CASES, PLAUSIBLE, campaign, case_design, draw_strength, synthesise
 
@@ -130,7 +130,7 @@ def _run(effect_id: str, cache):
     rng = np.random.default_rng(sorted(HIDDEN_EFFECT_CASES).index(effect_id))
     hidden = {effect_id: draw_strength(effect_id, rng)}
     data = synthesise(design, campaign(design, kinds), hidden, NOISE, rng, cache)
-    return hidden, reconcile(design, data, reconcile_settings(design), cache_dir=cache)
+    return hidden, run_reconcile(design, data, reconcile_settings(design), cache_dir=cache)
 
 
 def _assert_form_found(effect_id: str, rec) -> None:

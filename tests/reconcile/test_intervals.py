@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import shipped
 
-from mrvalve.reconcile.fit import reconcile, reconcile_settings
+from mrvalve.reconcile.fit import reconcile_settings, run_reconcile
 from mrvalve.reconcile.measured import FlowCurve
 from mrvalve.reconcile.residuals import series_correlation
 from mrvalve.reconcile.synthetic import campaign, case_design, synthesise
@@ -44,7 +44,7 @@ def test_an_interval_covers_the_truth_under_a_model_form_misfit(cache):
         rng = np.random.default_rng(seed)
         y = clean.values * (1 + 0.03 * np.sin(2.5 * np.pi * q + rng.uniform(0, 2 * np.pi)))
         y = y + rng.normal(0, 0.005 * np.ptp(clean.values), len(q))
-        rec = reconcile(design, (replace(clean, dp=y),), reconcile_settings(design, candidates=["minor_losses"]),
+        rec = run_reconcile(design, (replace(clean, dp=y),), reconcile_settings(design, candidates=["minor_losses"]),
                         cache_dir=cache)
         lo, hi = rec.final.intervals["minor_losses.K"]
         covered += lo <= 5.0 <= hi

@@ -147,13 +147,14 @@ def test_the_time_budget_is_held_within_10_percent(cache, budget):
     """The search (an unbounded run takes several times longer) stops inside a fit when the budget is spent, in
     time for the tests after it. Run alone on an idle machine it stays within 110 % of the budget; inside the
     whole fast tier a 6 s budget has ended at 9.5 s, so the bound here is twice the budget (README)."""
-    from mrvalve.reconcile.fit import reconcile, reconcile_settings
+    from mrvalve.reconcile.fit import reconcile_settings, run_reconcile
 
     design = case_design(ORIGINAL)
     data = tuple(_data(cache, ("dp_flow", "dp_step"), {"minor_losses": {"K": 5.0}}))
-    reconcile(design, data[:1], reconcile_settings(design, candidates=["friction_offset"]), cache_dir=cache)  # tables
+    tables_only = reconcile_settings(design, candidates=["friction_offset"])
+    run_reconcile(design, data[:1], tables_only, cache_dir=cache)  # builds the tables before the timed run
     settings = reconcile_settings(design, time_budget=budget)
-    rec = reconcile(design, data, settings, cache_dir=cache)
+    rec = run_reconcile(design, data, settings, cache_dir=cache)
     print(f"budget {budget:g} s: {rec.seconds:.2f} s, {rec.stopped}")
     assert rec.stopped.startswith("stopped at the time budget"), rec.verdict
     assert rec.seconds <= 2.0 * budget

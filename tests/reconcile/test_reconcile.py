@@ -22,7 +22,7 @@ from mrvalve.cli import app
 from mrvalve.evaluation.spec import eval_spec
 from mrvalve.io.config import design_from_dict, load_design
 from mrvalve.reconcile.effects import EFFECTS, saturating_bh
-from mrvalve.reconcile.fit import reconcile, reconcile_settings
+from mrvalve.reconcile.fit import reconcile_settings, run_reconcile
 from mrvalve.reconcile.measured import write_measurement
 from mrvalve.reconcile.synthetic import (
     HIDDEN_EFFECT_CASES,
@@ -51,7 +51,7 @@ def run_case(design, hidden_ids, kinds, cache, seed, noise=NOISE):
     rng = np.random.default_rng(seed)
     hidden = {e: draw_strength(e, rng) for e in hidden_ids}
     data = synthesise(design, campaign(design, kinds), hidden, noise, rng, cache)
-    return hidden, reconcile(design, data, reconcile_settings(design), cache_dir=cache)
+    return hidden, run_reconcile(design, data, reconcile_settings(design), cache_dir=cache)
 
 
 def named(rec) -> set[str]:
@@ -221,7 +221,7 @@ def test_free_baseline_parameter_is_fitted_with_every_model(cache):
     raw["fluid"]["viscosity"] = 0.15  # the user's guess is off
     raw["reconcile"] = {"free": {"fluid.viscosity": [0.03, 0.5]}}
     design = design_from_dict(raw, "guess.yaml")
-    rec = reconcile(design, data, reconcile_settings(design), cache_dir=cache)
+    rec = run_reconcile(design, data, reconcile_settings(design), cache_dir=cache)
     assert not rec.final.effects, rec.verdict
     assert rec.baseline.values["fluid.viscosity"] == pytest.approx(0.09, rel=0.03)
     assert rec.baseline.gap <= AT_NOISE

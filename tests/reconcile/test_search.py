@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import shipped
 
-from mrvalve.reconcile.fit import reconcile, reconcile_settings
+from mrvalve.reconcile.fit import reconcile_settings, run_reconcile
 from mrvalve.reconcile.report import report_text, summary
 from mrvalve.reconcile.synthetic import campaign, case_design, synthesise
 
@@ -33,7 +33,7 @@ def test_a_candidate_stuck_at_its_no_effect_bound_is_never_the_best(cache):
     (flow,) = synthesise(design, campaign(design, ("dp_flow",)), {}, 0.0, rng, cache)
     q = flow.flow / flow.flow.max()
     y = flow.values * (1.0 - 0.1 * q**2) + rng.normal(0.0, 0.005 * np.ptp(flow.values), len(q))
-    rec = reconcile(design, (replace(flow, dp=y),), reconcile_settings(design, candidates=["minor_losses"]),
+    rec = run_reconcile(design, (replace(flow, dp=y),), reconcile_settings(design, candidates=["minor_losses"]),
                     cache_dir=cache)
     (c,) = rec.rounds[0].candidates
     assert rec.outcome == "unexplained", rec.verdict
@@ -54,7 +54,7 @@ def test_the_second_effect_is_screened_with_the_first_refitted(cache):
     hidden = {"minor_losses": {"K": 2.35}, "flow_field_loss": {"Q_c_lps": 0.25}}
     data = synthesise(design, campaign(design, ("dp_flow",)), hidden, 0.01, rng, cache)
     settings = reconcile_settings(design, candidates=["minor_losses", "flow_field_loss", "friction_offset"])
-    rec = reconcile(design, data, settings, cache_dir=cache)
+    rec = run_reconcile(design, data, settings, cache_dir=cache)
     assert set(rec.named_families()) == {"minor_losses", "flow_field_loss"}, rec.verdict
     assert rec.outcome == "explained", rec.verdict
     assert rec.final.values["minor_losses.K"] == pytest.approx(2.35, abs=0.4)

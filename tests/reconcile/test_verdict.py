@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import shipped
 
-from mrvalve.reconcile.fit import reconcile, reconcile_settings
+from mrvalve.reconcile.fit import reconcile_settings, run_reconcile
 from mrvalve.reconcile.measured import CurrentStep, FlowCurve
 from mrvalve.reconcile.synthetic import STATIC, campaign, case_design, synthesise
 
@@ -49,7 +49,7 @@ def test_a_parameter_whose_scan_starts_on_its_zero_bound_still_moves(cache):
     rng = np.random.default_rng(1)
     data = synthesise(design, campaign(design, ("current_step",)), {"coil_heating": {"dT_K": 4.0}}, 0.002, rng,
                       cache)
-    rec = reconcile(design, data, reconcile_settings(design, candidates=["coil_heating", "source_resistance"]),
+    rec = run_reconcile(design, data, reconcile_settings(design, candidates=["coil_heating", "source_resistance"]),
                     cache_dir=cache)
     assert rec.final.effects == ("coil_heating",), rec.verdict
     assert rec.final.values["coil_heating.dT_K"] == pytest.approx(4.0, rel=0.1)
@@ -63,7 +63,7 @@ def test_a_tiny_sensor_zero_error_is_not_named_but_reported(cache):
     rng = np.random.default_rng(4)
     sigma = 0.004 * _range(flow)
     data = (_with(flow, flow.values + 0.002 * _range(flow) + rng.normal(0, sigma, len(flow.values))),)
-    rec = reconcile(design, data, reconcile_settings(design, candidates=["friction_offset", "minor_losses"]),
+    rec = run_reconcile(design, data, reconcile_settings(design, candidates=["friction_offset", "minor_losses"]),
                     cache_dir=cache)
     assert not rec.final.effects, rec.verdict
     assert rec.outcome == "agrees", rec.verdict
@@ -83,7 +83,7 @@ def test_a_fluid_effect_cannot_explain_a_coil_current_that_stays_off(cache):
         if isinstance(m, CurrentStep):
             y = np.interp(m.t / 1.4, m.t, y)  # out of the library: a slower rise with the same end
         out.append(_with(m, y + rng.normal(0, 0.004 * _range(m), len(y))))
-    rec = reconcile(design, tuple(out), reconcile_settings(design, candidates=["minor_losses", "friction_offset",
+    rec = run_reconcile(design, tuple(out), reconcile_settings(design, candidates=["minor_losses", "friction_offset",
                                                                                "yield_stress_scale"]),
                     cache_dir=cache)
     assert "minor_losses" in rec.final.effects, rec.verdict
@@ -100,7 +100,7 @@ def test_a_quadratic_sensor_nonlinearity_is_never_confidently_named(cache):
     rng = np.random.default_rng(6)
     y, span = flow.values, _range(flow)
     data = (_with(flow, y + 0.15 * y**2 / span + rng.normal(0, 0.005 * span, len(y))),)
-    rec = reconcile(design, data, reconcile_settings(design), cache_dir=cache)
+    rec = run_reconcile(design, data, reconcile_settings(design), cache_dir=cache)
     fair = rec.final.effects == ("pressure_sensor_gain",)
     assert rec.outcome in ("unexplained", "partly explained") or fair, rec.verdict
 
@@ -124,7 +124,7 @@ def test_noise_that_is_not_white_raises_no_false_alarm(noise, cache):
         else:
             e = sigma * rng.standard_t(3, n)
         out.append(_with(m, m.values + e))
-    rec = reconcile(design, tuple(out), reconcile_settings(design), cache_dir=cache)
+    rec = run_reconcile(design, tuple(out), reconcile_settings(design), cache_dir=cache)
     assert not rec.final.effects, rec.verdict
     assert rec.outcome == "agrees", rec.verdict
 
@@ -134,7 +134,7 @@ def test_a_time_budget_stops_the_search_with_the_best_verdict_so_far(cache):
     data = _clean(design, STATIC, cache, hidden={"minor_losses": {"K": 5.0}})
     rng = np.random.default_rng(9)
     data = tuple(_with(m, m.values + rng.normal(0, 0.005 * _range(m), len(m.values))) for m in data)
-    rec = reconcile(design, data, reconcile_settings(design, time_budget=1e-3), cache_dir=cache)
+    rec = run_reconcile(design, data, reconcile_settings(design, time_budget=1e-3), cache_dir=cache)
     assert rec.stopped.startswith("stopped at the time budget")
     assert rec.verdict.startswith("stopped at the time budget")
 
@@ -150,8 +150,8 @@ def test_a_flow_file_logging_the_measured_current_per_row_groups_by_nominal_curr
     ripple = replace(exact, currents=flow.currents * (1 + rng.uniform(-0.005, 0.005, flow.currents.shape)))
     assert isinstance(ripple, FlowCurve)
     settings = reconcile_settings(design, candidates=["friction_offset"])
-    a = reconcile(design, (exact,), settings, cache_dir=cache)
-    b = reconcile(design, (ripple,), settings, cache_dir=cache)
+    a = run_reconcile(design, (exact,), settings, cache_dir=cache)
+    b = run_reconcile(design, (ripple,), settings, cache_dir=cache)
     assert b.noise[0] == pytest.approx(a.noise[0], rel=0.1)
     assert b.baseline.gap < 3.0 and not b.baseline.regions, b.verdict
 
@@ -164,7 +164,7 @@ def test_coil_self_heating_over_a_long_step_is_named_with_its_time_constant(cach
     rng = np.random.default_rng(12)
     hidden = {"coil_heating_transient": {"rise_K": 40.0, "tau_s": 10.0}}
     data = synthesise(design, campaign(design, ("current_step",), duration=30.0), hidden, 0.005, rng, cache)
-    rec = reconcile(design, data, reconcile_settings(design, candidates=["coil_heating", "source_resistance"]),
+    rec = run_reconcile(design, data, reconcile_settings(design, candidates=["coil_heating", "source_resistance"]),
                     cache_dir=cache)
     assert rec.final.effects == ("coil_heating_transient",), rec.verdict
     assert rec.outcome == "explained", rec.verdict
@@ -182,7 +182,7 @@ def test_a_sensor_dead_time_or_lag_is_named_on_its_own_channel(effect_id, values
     rng = np.random.default_rng(13)
     data = synthesise(design, campaign(design, ("current_step", "dp_step")), {effect_id: values}, 0.005, rng, cache)
     candidates = ["current_sensor", "pressure_sensor", "chain_formation", "source_resistance"]
-    rec = reconcile(design, data, reconcile_settings(design, candidates=candidates), cache_dir=cache)
+    rec = run_reconcile(design, data, reconcile_settings(design, candidates=candidates), cache_dir=cache)
     assert len(rec.final.effects) == 1 and rec.outcome == "explained", rec.verdict
     if rec.final.effects != (effect_id,):
         assert effect_id == "pressure_sensor_lag" and rec.final.effects == ("chain_formation",), rec.verdict
