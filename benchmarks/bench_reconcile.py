@@ -15,7 +15,7 @@ every null campaign (synthetic.NULL_CASES) is run with nothing hidden.
   report calls indistinguishable on those data). False alarm: a null case
   names any effect. Writes benchmarks/results/reconcile_rates.json.
 
-- `--forms`: the independent batch of benchmarks/hidden_forms.py: the
+- `--forms`: the independent batch of tests/hidden_forms.py: the
   baseline curves with each effect applied in another functional form or by
   other physics than the library's, out-of-library effects and noise-only
   controls with white, AR(1), Student-t, hum + drift, zero-error and outlier
@@ -69,8 +69,8 @@ from mrvalve.reconcile.synthetic import (
     synthesise,
 )
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import hidden_forms as hf  # noqa: E402  (a benchmark module, not part of the package)
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+import hidden_forms as hf  # noqa: E402  (test data: the independent generator lives with the tests)
 
 CACHE = Path("results/reconcile/bench_tables")
 OUT = Path("benchmarks/results/reconcile_rates.json")

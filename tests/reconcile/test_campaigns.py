@@ -1,7 +1,7 @@
 """Seeded campaigns (slow tier) behind the README's rates: noise-only controls on 12-point sweeps and the
 coverage of 95 % intervals. Each prints its measured rate.
 
-The controls and the independent-form cases come from benchmarks/hidden_forms.py (the baseline curves with
+The controls and the independent-form cases come from tests/hidden_forms.py (the baseline curves with
 noise of other kinds or effects by other code than the library's); the rest from synthetic.py.
 """
 
@@ -21,6 +21,7 @@ COVERAGE_SEEDS = 10
 
 
 @pytest.mark.slow
+@pytest.mark.campaign
 @pytest.mark.parametrize("noise", ["white", "student_t", "ar1"])
 def test_no_control_on_12_point_sweeps_is_named_or_unexplained(noise):
     """Noise only (σ 0.5 % of the range) on 12-point sweeps at three currents: in ≥ 95 % of seeds nothing is
@@ -34,6 +35,7 @@ def test_no_control_on_12_point_sweeps_is_named_or_unexplained(noise):
 
 
 @pytest.mark.slow
+@pytest.mark.campaign
 def test_95_percent_intervals_cover_the_truth_in_90_percent_of_cases():
     """`bench_reconcile.py --coverage` at 1 % noise, 10 seeds (its table is in the README): of the named
     effects' parameters, ≥ 90 % lie within their 95 % intervals."""

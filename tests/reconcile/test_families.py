@@ -154,6 +154,7 @@ def _assert_form_found(effect_id: str, rec) -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.campaign
 @pytest.mark.parametrize("effect_id", NEW_FORMS)
 def test_a_hidden_form_is_named_in_its_family(effect_id, cache):
     hidden, rec = _run(effect_id, cache)

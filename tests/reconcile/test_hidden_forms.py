@@ -1,4 +1,4 @@
-"""The independent hidden-effect generator (benchmarks/hidden_forms.py): each form does what it says.
+"""The independent hidden-effect generator (tests/hidden_forms.py): each form does what it says.
 
 Closed forms where there are any (Newtonian and power-law slot flow, a lagged
 ramp, an RL step, a constant-compliance lag), else the property that defines

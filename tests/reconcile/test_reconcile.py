@@ -81,6 +81,7 @@ def test_every_effect_has_a_hidden_effect_case():
 
 
 @pytest.mark.slow
+@pytest.mark.campaign
 @pytest.mark.parametrize("effect_id", list(HIDDEN_EFFECT_CASES))
 def test_a_hidden_effect_is_named_and_the_gap_shrinks_to_the_noise(effect_id, cache):
     which, kinds = HIDDEN_EFFECT_CASES[effect_id]
@@ -96,6 +97,7 @@ def test_a_hidden_effect_is_named_and_the_gap_shrinks_to_the_noise(effect_id, ca
 
 
 @pytest.mark.slow
+@pytest.mark.campaign
 @pytest.mark.parametrize("pair, which, kinds", [
     (("minor_losses", "yield_stress_scale"), ORIGINAL, STATIC),
     (("eddy_currents", "chain_formation"), ORIGINAL, STEPS),
@@ -107,6 +109,7 @@ def test_two_hidden_effects_are_both_named(pair, which, kinds, cache):
 
 
 @pytest.mark.slow
+@pytest.mark.campaign
 @pytest.mark.parametrize("which, kinds", NULL_CASES)
 def test_no_hidden_effect_names_none(which, kinds, cache):
     _, rec = run_case(case_design(which), [], kinds, cache, seed=11 + NULL_CASES.index((which, kinds)))
