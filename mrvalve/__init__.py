@@ -15,9 +15,9 @@ module on first use, so ``import mrvalve`` (and the command line) stays fast.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
+from .exports import lazy_exports
 from .version import __version__
 
 _WHERE = {  # public name → the module that defines it
@@ -49,6 +49,7 @@ __all__ = [
     "read_measurements", "run_optimisation", "run_reconcile", "run_sweep", "save_table", "simulate_step",
     "solve_design", "with_currents",
 ]  # = __version__ and the keys of _WHERE (tests/test_architecture.py checks)
+__getattr__, __dir__ = lazy_exports(__name__, _WHERE)
 
 if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names load lazily
     from .design import Design, with_currents
@@ -72,15 +73,3 @@ if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names load lazi
     from .tables.grid import current_axes
     from .tables.store import cached_table, load_table, save_table
     from .tables.table import Table
-
-
-def __getattr__(name: str) -> Any:
-    if name not in _WHERE:
-        raise AttributeError(f"module 'mrvalve' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))

@@ -18,7 +18,7 @@ import shipped
 
 PACKAGE = shipped.ROOT / "mrvalve"
 LAYERS = {
-    "units": 0, "errors": 0, "risetime": 0, "version": 0, "hermite": 0, "threads": 0,
+    "units": 0, "errors": 0, "risetime": 0, "version": 0, "hermite": 0, "threads": 0, "exports": 0,
     "materials": 1, "coil": 1, "geometry": 1,
     "magnetics": 2,
     "design": 3,
@@ -151,9 +151,29 @@ def test_no_public_name_is_shadowed_by_a_subpackage():
 
     import mrvalve
 
-    subpackages = {m.name for m in pkgutil.iter_modules(mrvalve.__path__)}
-    assert not subpackages & set(mrvalve.__all__), subpackages & set(mrvalve.__all__)
+    for package in [mrvalve, *_subpackages()]:
+        modules = {m.name for m in pkgutil.iter_modules(package.__path__)}
+        assert not modules & set(package.__all__), (package.__name__, modules & set(package.__all__))
     code = ("import mrvalve.reconcile.measured, mrvalve; "
             "from mrvalve import run_reconcile; print(callable(run_reconcile))")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.strip() == "True"
+
+
+def _subpackages() -> list:
+    import importlib
+
+    inits = sorted(PACKAGE.rglob("__init__.py"))
+    return [importlib.import_module(_module_name(p)) for p in inits if p.parent != PACKAGE]
+
+
+def test_every_subpackage_says_what_it_exports():
+    """Each subpackage has a docstring and an `__all__` whose every name loads (lazily where the package
+    keeps a `_WHERE` map, which must then list exactly the names of `__all__`)."""
+    for package in _subpackages():
+        assert package.__doc__, package.__name__
+        assert package.__all__, package.__name__
+        if hasattr(package, "_WHERE"):
+            assert sorted(package.__all__) == sorted(package._WHERE), package.__name__
+        for name in package.__all__:
+            assert getattr(package, name) is not None, f"{package.__name__}.{name}"

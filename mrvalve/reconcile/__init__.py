@@ -1,1 +1,41 @@
 """Reconciliation with measured data: rig CSVs, the forward model, residuals, the effect library and the fits."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from ..exports import lazy_exports
+
+_WHERE = {  # public name → the module of this package that defines it
+    "run_reconcile": "fit", "Reconciliation": "fit", "reconcile_settings": "fit", "Settings": "fit",
+    "read_measurements": "measured", "read_measurement": "measured", "write_measurement": "measured",
+    "FlowCurve": "measured", "CurrentStep": "measured", "PressureStep": "measured", "FieldCurve": "measured",
+    "DataError": "measured",
+    "EFFECTS": "effects", "FAMILIES": "effects",
+    "diagnose": "diagnosis",
+    "summary": "report", "report_text": "report", "reconciled_config": "report",
+    "synthesise": "synthetic", "campaign": "synthetic",
+}
+__all__ = [  # = the keys of _WHERE (tests/test_architecture.py checks)
+    "campaign", "CurrentStep", "DataError", "diagnose", "EFFECTS", "FAMILIES", "FieldCurve", "FlowCurve",
+    "PressureStep", "read_measurement", "read_measurements", "reconcile_settings", "reconciled_config",
+    "Reconciliation", "report_text", "run_reconcile", "Settings", "summary", "synthesise", "write_measurement",
+]
+__getattr__, __dir__ = lazy_exports(__name__, _WHERE)
+
+if TYPE_CHECKING:  # for type checkers and IDEs; at run time each name loads on first use
+    from .diagnosis import diagnose
+    from .effects import EFFECTS, FAMILIES
+    from .fit import Reconciliation, Settings, reconcile_settings, run_reconcile
+    from .measured import (
+        CurrentStep,
+        DataError,
+        FieldCurve,
+        FlowCurve,
+        PressureStep,
+        read_measurement,
+        read_measurements,
+        write_measurement,
+    )
+    from .report import reconciled_config, report_text, summary
+    from .synthetic import campaign, synthesise
