@@ -3,6 +3,8 @@ site_description: Magnetics of magneto-rheological valves, from the config to th
 docs_dir: docs
 site_dir: site
 strict: true
+hooks:
+  - mkdocs_hooks.py  # doctest examples in docstrings render as code
 theme:
   name: mkdocs
 validation:
@@ -58,6 +60,7 @@ nav:
       - Transient: performance/transient.md
       - Strut and ride: performance/system.md
   - Reference:
+      - top-level modules: reference/core.md
       - magnetics: reference/magnetics.md
       - geometry: reference/geometry.md
       - tables: reference/tables.md
