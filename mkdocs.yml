@@ -59,6 +59,7 @@ nav:
       - Design loop: performance/design_loop.md
       - Transient: performance/transient.md
       - Strut and ride: performance/system.md
+      - Example commands: performance/examples.md
   - Reference:
       - top-level modules: reference/core.md
       - magnetics: reference/magnetics.md
