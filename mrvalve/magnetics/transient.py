@@ -74,7 +74,6 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 from scipy.optimize import brentq
 
 from ..errors import MrvalveError
@@ -84,14 +83,14 @@ from ..risetime import LEVELS, first_crossing
 from .discretise import assemble, eddy_mass, expand
 from .fd import FdModel, SolverSettings, prepare
 from .fields import probe_result
-from .newton import EnergyState, NewtonSettings, factorise, jacobian
+from .newton import NewtonSettings
 from .solution import FieldSolution, ProbeResult
+from .timestep import Drive, LinearSolver, implicit_step
 
 DEFAULT_STEPS = 120  # time steps per phase
 DEFAULT_FIRST_STEP = 1e-6  # s: resolves leakage-inductance rises of tens of µs (shorted turns)
 MAX_STEP_RATIO = 2.0  # largest ratio of neighbouring steps (variable BDF2 is zero-stable below 1 + √2)
 TOLERANCE = 1e-8  # Newton: ‖∇Φ‖ / ‖b‖
-DIODE_PASSES = 4  # re-solves of one step while diodes change state
 SWITCH_OFF_MODES = ("diode", "resistor")
 IDLE_MODES = ("diode", "open")
 GapPressure = Callable[[ProbeResult, float], float]  # (gap probe result, flow m³/s) → field-induced ΔP, Pa
@@ -119,24 +118,6 @@ class SwitchOff:
             raise MrvalveError(f"switch_off.resistance must be a finite R_off >= 0 Ω, not {self.resistance!r}")
         if self.duration is not None and not self.duration > 0.0:
             raise MrvalveError(f"switch_off.duration must be positive, not {self.duration!r} s")
-
-
-@dataclass(frozen=True)
-class _Drive:
-    """One coil's circuit during a phase."""
-
-    kind: str  # "voltage" (emf through a loop resistance), "current" (prescribed), "diode", "open"
-    value: float  # V for "voltage", A for "current", else 0
-    resistance: float  # Ω, whole loop: winding + external
-    external: float  # Ω, the part outside the winding (source resistance, R_off)
-    polarity: float  # +1 / −1: the current direction a diode passes
-
-    @property
-    def steady(self) -> float:
-        """The current this drive settles to (A)."""
-        if self.kind == "voltage":
-            return self.value / self.resistance
-        return self.value if self.kind == "current" else 0.0
 
 
 # -- outputs -----------------------------------------------------------------------------------------
@@ -383,7 +364,7 @@ def _given_times(times: Sequence[float], duration: float) -> np.ndarray:
 
 # -- drives ------------------------------------------------------------------------------------------
 def _on_drives(model: TransientModel, voltages: Mapping[str, float], currents: Mapping[str, float],
-               idle: str) -> tuple[_Drive, ...]:
+               idle: str) -> tuple[Drive, ...]:
     coils = model.fd.geometry.coils
     names = tuple(c.name for c in coils)
     for what, given in (("voltages", voltages), ("currents", currents)):
@@ -401,26 +382,26 @@ def _on_drives(model: TransientModel, voltages: Mapping[str, float], currents: M
     for c in coils:
         if c.name in voltages:
             v = float(voltages[c.name])
-            drives.append(_Drive("voltage", v, c.resistance + c.source_resistance, c.source_resistance,
+            drives.append(Drive("voltage", v, c.resistance + c.source_resistance, c.source_resistance,
                                  math.copysign(1.0, v)))
         elif c.name in currents:
             i = float(currents[c.name])
-            drives.append(_Drive("current", i, c.resistance, 0.0, math.copysign(1.0, i)))
+            drives.append(Drive("current", i, c.resistance, 0.0, math.copysign(1.0, i)))
         else:
             sign = math.copysign(1.0, c.supply_voltage) if c.supply_voltage else 1.0
-            drives.append(_Drive(idle, 0.0, c.resistance, 0.0, sign))
+            drives.append(Drive(idle, 0.0, c.resistance, 0.0, sign))
     return tuple(drives)
 
 
-def _off_drives(on: tuple[_Drive, ...], off: SwitchOff) -> tuple[_Drive, ...]:
+def _off_drives(on: tuple[Drive, ...], off: SwitchOff) -> tuple[Drive, ...]:
     """Voltage-driven coils freewheel (diode) or short through R_off; current sources go to 0 A."""
     out = []
     for d in on:
         winding = d.resistance - d.external
         if d.kind == "voltage" and off.mode == "diode":
-            out.append(_Drive("diode", 0.0, winding, 0.0, d.polarity))
+            out.append(Drive("diode", 0.0, winding, 0.0, d.polarity))
         elif d.kind == "voltage":
-            out.append(_Drive("voltage", 0.0, winding + off.resistance, off.resistance, d.polarity))
+            out.append(Drive("voltage", 0.0, winding + off.resistance, off.resistance, d.polarity))
         elif d.kind == "current":
             out.append(replace(d, value=0.0))
         else:
@@ -428,182 +409,12 @@ def _off_drives(on: tuple[_Drive, ...], off: SwitchOff) -> tuple[_Drive, ...]:
     return tuple(out)
 
 
-# -- one implicit step: Newton on the convex merit function -----------------------------------------
-@dataclass(frozen=True)
-class _StepProblem:
-    """ψ̇ = α·ψ + β on this step; the coils with a circuit equation and their emf / conductance."""
-
-    alpha: float  # 1/s
-    beta: np.ndarray  # (n_free,) Wb/s
-    circuit: np.ndarray  # coil indices
-    emf: np.ndarray  # V
-    conductance: np.ndarray  # 1/Ω, of the whole loop
-    load: np.ndarray  # (n_free,) the constant part b of the gradient
-
-
-def _problem(model: TransientModel, drives: Sequence[_Drive], blocked: np.ndarray, alpha: float,
-             beta: np.ndarray) -> _StepProblem:
-    circuit = np.array([k for k, d in enumerate(drives)
-                        if d.kind == "voltage" or (d.kind == "diode" and not blocked[k])], dtype=int)
-    emf = np.array([drives[k].value for k in circuit])
-    conductance = np.array([1.0 / drives[k].resistance for k in circuit])
-    fc = model.loads[:, circuit]
-    prescribed = np.array([d.value if d.kind == "current" else 0.0 for d in drives])
-    load = fc @ (conductance * (emf - fc.T @ beta)) - model.mass @ beta + model.loads @ prescribed
-    return _StepProblem(alpha, beta, circuit, emf, conductance, load)
-
-
-class _Point:
-    """Φ, ∇Φ and the static state at one ψ of a step problem."""
-
-    def __init__(self, model: TransientModel, problem: _StepProblem, psi: np.ndarray, groups):
-        self.base = EnergyState(model.fd.system, groups, psi, problem.load)
-        self.psi = psi
-        lam = model.loads[:, problem.circuit].T @ psi
-        m_psi = model.mass @ psi
-        quadratic = 0.5 * problem.alpha * (float(psi @ m_psi) + float(lam @ (problem.conductance * lam)))
-        self.objective = self.base.objective + quadratic
-        self.size = abs(self.base.objective) + self.base.energy + quadratic  # round-off scale of Φ
-        circuit_term = model.loads[:, problem.circuit] @ (problem.conductance * lam)
-        self.gradient = self.base.gradient + problem.alpha * (m_psi + circuit_term)
-
-
-class _Linear:
-    """Solves with a step's Jacobian J = K + α·F_c·G_c·F_cᵀ, K = H + α·M (symmetric positive definite).
-
-    Conjugate gradients preconditioned with the Woodbury inverse of the LU of
-    an earlier K: the Jacobians of neighbouring steps and iterations differ
-    little, so most solves cost a few LU back-substitutions. When CG stalls,
-    K is factorised afresh (then the preconditioner is J⁻¹ itself). One
-    instance lives for one run.
-    """
-
-    def __init__(self, max_cg: int = 15):
-        self.max_cg = max_cg
-        self.lu = None
-        self.circuit: tuple[int, ...] | None = None
-        self.x = np.zeros((0, 0))  # lu⁻¹·F_c
-        self.factorisations = 0
-
-    def solve(self, model: TransientModel, problem: _StepProblem, stiffness: sp.csc_matrix, rhs: np.ndarray,
-              rtol: float) -> np.ndarray:
-        fc = model.loads[:, problem.circuit]
-        coupling = problem.alpha * problem.conductance
-
-        def apply_jacobian(v: np.ndarray) -> np.ndarray:
-            return stiffness @ v + fc @ (coupling * (fc.T @ v))
-
-        n = len(rhs)
-        if self.lu is not None:
-            precond = spla.LinearOperator((n, n), matvec=lambda v: self._inverse(fc, problem, v), dtype=float)
-            operator = spla.LinearOperator((n, n), matvec=apply_jacobian, dtype=float)
-            x, info = spla.cg(operator, rhs, rtol=rtol, atol=0.0, maxiter=self.max_cg, M=precond)
-            if info == 0:
-                return x
-        self.lu = factorise(stiffness)
-        self.factorisations += 1
-        self.circuit = None
-        return self._inverse(fc, problem, rhs)
-
-    def _inverse(self, fc: np.ndarray, problem: _StepProblem, v: np.ndarray) -> np.ndarray:
-        """(K_lu + α·F_c·G_c·F_cᵀ)⁻¹·v by Woodbury: the Schur complement on the circuit currents."""
-        y = self.lu.solve(v)
-        if not len(problem.circuit):
-            return y
-        if self.circuit != tuple(problem.circuit):
-            self.x, self.circuit = self.lu.solve(fc), tuple(problem.circuit)
-        schur = np.diag(1.0 / (problem.alpha * problem.conductance)) + fc.T @ self.x
-        return y - self.x @ np.linalg.solve(schur, fc.T @ y)
-
-
-def _newton_direction(model: TransientModel, problem: _StepProblem, point: _Point, linear: _Linear,
-                      rtol: float) -> np.ndarray:
-    """−J⁻¹∇Φ with J = H + α·M + α·F_c·R_c⁻¹·F_cᵀ, H the exact static Hessian at the point."""
-    stiffness = (jacobian(model.fd.system, point.base) + problem.alpha * model.mass).tocsc()
-    return -linear.solve(model, problem, stiffness, point.gradient, rtol)
-
-
-def _line_search(model: TransientModel, problem: _StepProblem, point: _Point, step: np.ndarray,
-                 groups) -> tuple[_Point, bool]:
-    """Backtrack until Φ falls (Armijo) or, at round-off, the gradient does."""
-    slope = float(point.gradient @ step)
-    grad_norm = float(np.linalg.norm(point.gradient))
-    noise = 1e-13 * max(point.size, 1e-300)
-    a = 1.0
-    for _ in range(30):
-        trial = _Point(model, problem, point.psi + a * step, groups)
-        if trial.objective < point.objective and trial.objective <= point.objective + 1e-4 * a * slope:
-            return trial, True
-        if abs(trial.objective - point.objective) <= noise and np.linalg.norm(trial.gradient) < 0.9 * grad_norm:
-            return trial, True
-        a *= 0.5
-    return point, False
-
-
-def _newton(model: TransientModel, problem: _StepProblem, start: np.ndarray, settings: NewtonSettings,
-            groups, linear: _Linear) -> tuple[_Point, int]:
-    """Minimise Φ from `start`; returns the converged point and the Newton iterations."""
-    scale = float(np.linalg.norm(problem.load))
-    if scale == 0.0:  # no source and no history: the field is zero
-        return _Point(model, problem, np.zeros_like(start), groups), 0
-    point = _Point(model, problem, start.copy(), groups)
-    for iteration in range(settings.max_iterations + 1):
-        residual = float(np.linalg.norm(point.gradient)) / scale
-        if residual <= settings.tolerance:
-            return point, iteration
-        if iteration == settings.max_iterations:
-            break
-        # inexact Newton: the linear tolerance tightens with the residual
-        step = _newton_direction(model, problem, point, linear, min(1e-2, 0.1 * residual))
-        point, progressed = _line_search(model, problem, point, step, groups)
-        relative = float(np.linalg.norm(step)) / max(float(np.linalg.norm(point.psi)), 1e-300)
-        if relative <= settings.step_tolerance or (not progressed and relative <= settings.stall_step_tolerance):
-            return point, iteration + 1
-    raise MrvalveError(
-        f"a transient step did not converge in {settings.max_iterations} Newton iterations (relative residual "
-        f"{np.linalg.norm(point.gradient) / scale:.2e}); use smaller steps or raise the iteration limit"
-    )
-
-
-def _implicit_step(model: TransientModel, drives: Sequence[_Drive], blocked: np.ndarray, alpha: float,
-                   beta: np.ndarray, start: np.ndarray, settings: NewtonSettings, groups, linear: _Linear):
-    """Solve one step, re-solving while flyback diodes change state.
-
-    Returns (point, currents (A), ψ̇ (Wb/s), blocked diodes, Newton iterations).
-    """
-    iterations = 0
-    for _ in range(DIODE_PASSES):
-        problem = _problem(model, drives, blocked, alpha, beta)
-        point, its = _newton(model, problem, start, settings, groups, linear)
-        iterations += its
-        psi_dot = alpha * point.psi + beta
-        lam_dot = model.loads.T @ psi_dot
-        currents = np.array([d.value if d.kind == "current" else 0.0 for d in drives])
-        currents[problem.circuit] = problem.conductance * (problem.emf - lam_dot[problem.circuit])
-        now = _diode_states(drives, blocked, currents, lam_dot)
-        if np.array_equal(now, blocked):
-            break
-        blocked, start = now, point.psi
-    return point, currents, psi_dot, blocked, iterations
-
-
-def _diode_states(drives: Sequence[_Drive], blocked: np.ndarray, currents: np.ndarray,
-                  lam_dot: np.ndarray) -> np.ndarray:
-    """Which diodes block: a conducting one whose current reversed, a blocking one not forward-biased."""
-    out = blocked.copy()
-    for k, d in enumerate(drives):
-        if d.kind == "diode":
-            # blocked: the emf −dλ/dt would drive current backwards; conducting: the current reversed
-            out[k] = d.polarity * lam_dot[k] >= 0.0 if blocked[k] else d.polarity * currents[k] < 0.0
-    return out
-
-
 # -- time stepping -----------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class _Phase:
     """Samples of one phase; index 0 is the state the phase starts from."""
 
-    drives: tuple[_Drive, ...]
+    drives: tuple[Drive, ...]
     t: np.ndarray
     psi: list[np.ndarray]
     currents: np.ndarray  # (n, N)
@@ -615,10 +426,10 @@ class _Phase:
     iterations: int
 
 
-def _run_phases(model: TransientModel, phases: Sequence[tuple[tuple[_Drive, ...], np.ndarray]],
+def _run_phases(model: TransientModel, phases: Sequence[tuple[tuple[Drive, ...], np.ndarray]],
                 settings: NewtonSettings) -> tuple[list[_Phase], int]:
     """Run the phases one after the other; returns them and the LU factorisations made."""
-    linear = _Linear()
+    linear = LinearSolver()
     psi = np.zeros(model.loads.shape[0])
     currents = np.zeros(model.loads.shape[1])
     psi_dot = np.zeros_like(psi)
@@ -632,8 +443,8 @@ def _run_phases(model: TransientModel, phases: Sequence[tuple[tuple[_Drive, ...]
     return runs, linear.factorisations
 
 
-def _run_phase(model: TransientModel, drives: tuple[_Drive, ...], t: np.ndarray, initial: tuple,
-               settings: NewtonSettings, linear: _Linear) -> _Phase:
+def _run_phase(model: TransientModel, drives: tuple[Drive, ...], t: np.ndarray, initial: tuple,
+               settings: NewtonSettings, linear: LinearSolver) -> _Phase:
     """BDF2 over the sample times `t` (backward Euler first) from `initial` (ψ, currents, ψ̇, stored energy, emf)."""
     psi0, currents0, psi_dot0, stored0, emf0 = initial
     groups = model.fd.cells.groups()
@@ -649,7 +460,7 @@ def _run_phase(model: TransientModel, drives: tuple[_Drive, ...], t: np.ndarray,
             alpha = (1.0 + 2.0 * w) / ((1.0 + w) * h)
             beta = (-(1.0 + w) * psi[-1] + (w * w / (1.0 + w)) * psi[-2]) / h
             start = psi[-1] + w * (psi[-1] - psi[-2])
-        point, i_n, dot, blocked, its = _implicit_step(model, drives, blocked, alpha, beta, start, settings, groups,
+        point, i_n, dot, blocked, its = implicit_step(model, drives, blocked, alpha, beta, start, settings, groups,
                                                        linear)
         psi.append(point.psi)
         psi_dot.append(dot)
@@ -664,7 +475,7 @@ def _run_phase(model: TransientModel, drives: tuple[_Drive, ...], t: np.ndarray,
 
 
 # -- results -----------------------------------------------------------------------------------------
-def _result(model: TransientModel, on: tuple[_Drive, ...], runs: list[_Phase], flow: float | None,
+def _result(model: TransientModel, on: tuple[Drive, ...], runs: list[_Phase], flow: float | None,
             keep_fields: bool, started: float, factorisations: int) -> TransientResult:
     names = tuple(c.name for c in model.fd.geometry.coils)
     t, currents, lam, eddy, stored, emf = (_joined(runs, a) for a in ("t", "currents", "lam", "eddy", "stored", "emf"))
@@ -754,7 +565,7 @@ def _pressure_model(model: TransientModel, flow: float | None) -> tuple[Callable
     return (lambda probe: gap_pressure(probe, q)), q
 
 
-def _times(t: np.ndarray, currents: np.ndarray, signals: Mapping[str, np.ndarray], drives: Sequence[_Drive],
+def _times(t: np.ndarray, currents: np.ndarray, signals: Mapping[str, np.ndarray], drives: Sequence[Drive],
            names: Sequence[str], i_end: np.ndarray, s_start: Mapping[str, float],
            s_end: Mapping[str, float]) -> dict[str, tuple[float, float]]:
     """(t63, t95) of each voltage-driven coil's current (from its value at t[0] to `i_end`) and of each signal."""
@@ -773,7 +584,7 @@ def _level_times(t: np.ndarray, s: np.ndarray, start: float, end: float) -> tupl
     return tuple(first_crossing(t, progress, level) for level in LEVELS)
 
 
-def _l_over_r(static: FieldSolution, drives: Sequence[_Drive], names: Sequence[str]) -> dict[str, float]:
+def _l_over_r(static: FieldSolution, drives: Sequence[Drive], names: Sequence[str]) -> dict[str, float]:
     """Secant λ/i at the steady currents (static solve) over each voltage-driven coil's loop resistance (s)."""
     out = {}
     for k, d in enumerate(drives):
