@@ -14,7 +14,8 @@ import numpy as np
 
 from ..design import Design
 from ..errors import MrvalveError, MrvalveWarning
-from ..hydraulics.annulus import Annulus, PressureDrop, field_saturation_flow
+from ..hydraulics.annulus import Annulus, PressureDrop
+from ..hydraulics.limits import field_saturation_flow
 from ..magnetics.operating_point import wire_current_doubt
 from ..risetime import LEVELS, first_crossing
 from ..tables.table import Table

@@ -12,9 +12,6 @@ from mrvalve.hydraulics.annulus import (
     Annulus,
     GroblerConstants,
     bingham_gradient_exact,
-    blocking_pressure,
-    field_limit,
-    field_saturation_flow,
     minor_loss,
     pressure_drop,
     trapezoid_weights,
@@ -23,6 +20,7 @@ from mrvalve.hydraulics.annulus import (
     yang_coefficient,
     yield_integral,
 )
+from mrvalve.hydraulics.limits import blocking_pressure, field_limit, field_saturation_flow
 from mrvalve.hydraulics.rheology import (
     CARLSON_K,
     GROBLER_VISCOSITY,
