@@ -78,6 +78,7 @@ from .results import PRACTICAL_NOISE, PRACTICAL_SIGNAL, Candidate, DatasetFit, M
 
 SIGNIFICANCE = 10.0  # ΔBIC needed to name an effect
 INDISTINGUISHABLE = 2.0  # ΔBIC within which two candidates fit equally well
+TIE_SEPARATION = 2 * 1.96  # σ-distance of two fitted curves below which noise picks the wrong one > 2.5 % of the time
 FAILED_RESIDUAL = 1e3  # whitened residual of a point the model could not predict
 CI_P = 0.05  # two-sided: 95 % intervals
 FD_STEP = 1e-3  # finite-difference step on the unit box of a parameter's bounds
@@ -299,11 +300,14 @@ def _round(fitter: _Fitter, current: ModelFit, candidates: list[Candidate], sign
             candidates = [best if c.id == best.id else c for c in candidates]
         break
     forms = tuple((c.id, c.delta_bic) for c in candidates if c.family == best.family)
+    ties = tuple(c.id for c in candidates if c.family == best.family and c.id != best.id and c.fit is not None
+                 and c.ranked and fitter.separation(best.fit, c.fit) < TIE_SEPARATION)
     alternatives = tuple(c.id for c in eligible[1:] if c.family != best.family
                          and c.delta_bic >= best.delta_bic - INDISTINGUISHABLE)
     alternatives = tuple(dict.fromkeys(EFFECTS[a].family_id if len(FAMILIES[EFFECTS[a].family_id]) > 1 else a
                                        for a in alternatives))
-    return Round(current, tuple(candidates), best.id, alternatives, negligible, forms if len(forms) > 1 else ())
+    return Round(current, tuple(candidates), best.id, alternatives, negligible, forms if len(forms) > 1 else (),
+                 ties)
 
 
 def _skipped(design: Design, measurements: Sequence[Measurement], settings: Settings) -> dict[str, str]:
@@ -521,6 +525,13 @@ class _Fitter:
             if best is None or res.cost < best.cost:
                 best = res
         return best.x, best.jac, float(best.cost), np.asarray(best.fun)
+
+    def separation(self, a: ModelFit, b: ModelFit) -> float:
+        """How far apart two fits of the same points are, ‖(p_a − p_b)/σ‖. Were `a` true, the misfit of `b`
+        would exceed a's by the square of it on average, with a standard deviation of twice it; below
+        TIE_SEPARATION the noise alone picks `b` in more than 2.5 % of records: the data cannot tell them apart."""
+        return math.sqrt(sum(float(np.sum(((fa.prediction - fb.prediction) / s) ** 2))
+                             for fa, fb, s in zip(a.datasets, b.datasets, self.sigma, strict=True)))
 
     def expensive(self, effects: tuple[str, ...]) -> bool:
         """Whether a fit of `effects` needs field solutions or eddy-current runs per prediction (one start)."""

@@ -11,7 +11,7 @@ import yaml
 
 from ..io.files import atomic_write_text
 from .effects import EFFECTS
-from .fit import PRACTICAL_NOISE, PRACTICAL_SIGNAL, ModelFit, Reconciliation
+from .fit import PRACTICAL_NOISE, PRACTICAL_SIGNAL, TIE_SEPARATION, ModelFit, Reconciliation
 from .measured import Measurement, describe
 from .residuals import Gap, observed
 from .results import Candidate, Round
@@ -60,6 +60,7 @@ def _effects(rec: Reconciliation) -> list[dict]:
             "family": EFFECTS[effect_id].family_id,
             "form": EFFECTS[effect_id].form or None,
             "forms": [{"id": i, "delta_bic": _num(d)} for i, d in r.forms],
+            "forms_tied": list(r.form_ties),
         })
     return out
 
@@ -230,6 +231,9 @@ def report_text(info: dict) -> str:
             if e["forms"]:
                 others = ", ".join(f"{f['id']} {f['delta_bic']:.1f}" for f in e["forms"] if f["id"] != e["id"])
                 forms = f" Form: {e['form'] or e['id']} (ΔBIC of the family's other forms: {others})."
+                if e.get("forms_tied"):
+                    forms += (f" These data cannot tell it from {', '.join(e['forms_tied'])} (their fitted "
+                              f"curves lie within {TIE_SEPARATION:.2f} σ of it over all points).")
             lines.append(f"- **{e['id']}** — {e['meaning']}: {params}. ΔBIC {e['delta_bic']:.1f}; gap "
                          f"{e['gap_before']:.2f} σ → {e['gap_after']:.2f} σ.{forms}{alt}")
     if info["not_named"]:

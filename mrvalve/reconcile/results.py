@@ -99,3 +99,4 @@ class Round:
     alternatives: tuple[str, ...]  # other families within INDISTINGUISHABLE of the chosen one
     negligible: tuple[str, ...] = ()  # significant by ΔBIC but below the practical size
     forms: tuple[tuple[str, float], ...] = ()  # (form id, ΔBIC) of the chosen family's forms, best first
+    form_ties: tuple[str, ...] = ()  # other forms of the chosen family these data cannot tell from it

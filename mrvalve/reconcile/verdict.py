@@ -130,6 +130,9 @@ def _named(rounds: Sequence[Round]) -> str:
     for r in rounds:
         if r.chosen:
             form = f" ({EFFECTS[r.chosen].form} form)" if r.forms and EFFECTS[r.chosen].form else ""
+            if r.form_ties and EFFECTS[r.chosen].form:
+                ties = ", ".join(EFFECTS[t].form or t for t in r.form_ties)
+                form = f" ({EFFECTS[r.chosen].form} form; these data cannot tell it from the {ties} form)"
             alt = f" (indistinguishable here from {', '.join(r.alternatives)})" if r.alternatives else ""
             out.append(f"{r.chosen}{form}{alt}")
     return ", ".join(out)

@@ -136,7 +136,9 @@ def _run(effect_id: str, cache):
 def _assert_form_found(effect_id: str, rec) -> None:
     """One effect named, of the hidden family, in the hidden form or one these data cannot tell from it.
 
-    Indistinguishable: reported so, or within INDISTINGUISHABLE of the named form's ΔBIC once the hidden
+    Indistinguishable: reported so (another family within INDISTINGUISHABLE, or a form of the named family
+    whose fitted curve lies so close to the named form's that noise alone often prefers either:
+    `Round.form_ties`), or within INDISTINGUISHABLE of the named form's ΔBIC once the hidden
     form's extra parameters are given back their penalty (≤ ln N each): the data fit both equally well and
     the BIC rightly prefers the simpler form.
     """
@@ -148,7 +150,7 @@ def _assert_form_found(effect_id: str, rec) -> None:
     extra = len(EFFECTS[effect_id].parameters) - len(EFFECTS[first.chosen].parameters)
     n = sum(d.gap.n for d in rec.final.datasets)
     close = scores[effect_id] >= scores[first.chosen] - INDISTINGUISHABLE - max(extra, 0) * math.log(n)
-    assert effect_id in (first.chosen, *first.alternatives) or close, (rec.verdict, scores)
+    assert effect_id in (first.chosen, *first.alternatives, *first.form_ties) or close, (rec.verdict, scores)
     assert rec.final.gap <= AT_NOISE, rec.verdict
     assert rec.final.gap < rec.baseline.gap
 
