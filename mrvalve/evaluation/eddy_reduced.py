@@ -62,6 +62,7 @@ from scipy.optimize import nnls
 
 from ..design import Design
 from ..errors import MrvalveError
+from ..io.store import KeyedStore, key_of, savez
 from ..magnetics.transient import TransientModel, TransientResult
 from ..risetime import LEVELS, first_crossing
 
@@ -147,7 +148,7 @@ def fit_key(model: TransientModel, coil: str, ampere_turns: float | None) -> str
     h.update(json.dumps([_material_key(m) for m in fd.cells.materials]).encode())
     amp = "linear" if ampere_turns is None else f"{ampere_turns:.{AMPERE_TURN_DIGITS}g}"
     h.update(f"{coil}|{amp}|{FIT_DURATION}|{FIT_SLOW_RATIO}|{FIT_KNEE}|{POLES_PER_DECADE}".encode())
-    return h.hexdigest()[:24]
+    return key_of(h.hexdigest())
 
 
 def _material_key(material) -> list:
@@ -300,28 +301,25 @@ class FitStore:
         self.fits[key] = fit
         return fit
 
-    def _path(self, key: str) -> Path | None:
-        return None if self.folder is None else self.folder / f"{key}.npz"
-
     def _load(self, key: str, coil: str) -> EddyFit | None:
-        path = self._path(key)
-        if path is None or not path.is_file():
+        if self.folder is None:
             return None
-        with np.load(path) as d:
-            return EddyFit(coil, float(d["ampere_turns"]), d["taus"],
-                           Foster(float(d["flux_gain"]), d["flux_residues"], float(d["flux_error"])),
-                           Foster(float(d["field_gain"]), d["field_residues"], float(d["field_error"])), key)
+
+        def load(path: Path) -> EddyFit:
+            with np.load(path) as d:
+                return EddyFit(coil, float(d["ampere_turns"]), d["taus"],
+                               Foster(float(d["flux_gain"]), d["flux_residues"], float(d["flux_error"])),
+                               Foster(float(d["field_gain"]), d["field_residues"], float(d["field_error"])), key)
+
+        return KeyedStore(self.folder, ".npz").read(key, load)
 
     def _save(self, fit: EddyFit) -> None:
-        path = self._path(fit.key)
-        if path is None:
+        if self.folder is None:
             return
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f"{path.stem}.{id(self)}.tmp.npz")
-        np.savez(tmp, ampere_turns=fit.ampere_turns, taus=fit.taus, flux_gain=fit.flux.gain,
-                 flux_residues=fit.flux.residues, flux_error=fit.flux.error, field_gain=fit.field.gain,
-                 field_residues=fit.field.residues, field_error=fit.field.error)
-        tmp.replace(path)
+        KeyedStore(self.folder, ".npz").write(fit.key, lambda tmp: savez(
+            tmp, ampere_turns=fit.ampere_turns, taus=fit.taus, flux_gain=fit.flux.gain,
+            flux_residues=fit.flux.residues, flux_error=fit.flux.error, field_gain=fit.field.gain,
+            field_residues=fit.field.residues, field_error=fit.field.error))
 
 
 def reduced_step(store: FitStore, model: TransientModel, design: Design, voltages: Mapping[str, float],

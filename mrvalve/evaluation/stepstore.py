@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..design import Design, config_hash
-from ..io.files import atomic_write
+from ..design import Design
+from ..io.store import KeyedStore, hash_key
 from ..tables.table import Table
 from .response import StepResponse
 
@@ -37,15 +37,19 @@ class StepStore:
         key = _key(design, table, voltages)
         if key is None or len(voltages) < 2:
             return compute()
-        path = self.folder / f"{key[:24]}.npz"
-        if path.exists():
-            with np.load(path, allow_pickle=False) as data:
-                return StepResponse(data["t"], data["currents"], tuple(data["coil_names"].tolist()),
-                                    tuple(data["driven"].tolist()), data["steady"])
+        store = KeyedStore(self.folder, ".npz")
+        stored = store.read(key, _load)
+        if stored is not None:
+            return stored
         response = compute()
-        self.folder.mkdir(parents=True, exist_ok=True)
-        atomic_write(path, lambda tmp: _save(tmp, response))
+        store.write(key, lambda tmp: _save(tmp, response))
         return response
+
+
+def _load(path: Path) -> StepResponse:
+    with np.load(path, allow_pickle=False) as data:
+        return StepResponse(data["t"], data["currents"], tuple(data["coil_names"].tolist()),
+                            tuple(data["driven"].tolist()), data["steady"])
 
 
 def _save(path: Path, response: StepResponse) -> None:
@@ -61,5 +65,5 @@ def _key(design: Design, table: Table, voltages: dict[str, float]) -> str | None
     circuits = [(c.name, c.resistance, c.source_resistance, c.hot_resistance,
                  c.heating.time_constant if c.hot_resistance != c.resistance else None)
                 for c in design.geometry.coils]
-    return config_hash({"magnetics": magnetics, "axes": [a.tolist() for a in table.axes], "circuits": circuits,
+    return hash_key({"magnetics": magnetics, "axes": [a.tolist() for a in table.axes], "circuits": circuits,
                         "voltages": sorted(voltages.items())})

@@ -1,4 +1,4 @@
-"""Atomic file writes (a reader or a parallel writer never sees half a file), and a lock on an output folder."""
+"""A lock on an output folder; the atomic file writes (`atomic_write`, `atomic_write_text`) are `mrvalve.io.store`'s."""
 
 from __future__ import annotations
 
@@ -9,27 +9,17 @@ import socket
 import sys
 import time
 import warnings
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager, suppress
 from pathlib import Path
 
 from ..errors import MrvalveError, MrvalveWarning
+from .store import atomic_write, atomic_write_text
+
+__all__ = ["LOCK_NAME", "atomic_write", "atomic_write_text", "folder_lock"]
 
 LOCK_NAME = ".lock"
 _UNREADABLE_WAIT = 2.0  # s: how long a lock file may stay empty while its creator writes it
-
-
-def atomic_write(path: Path, write: Callable[[Path], object]) -> Path:
-    """Call `write(tmp)` on a temporary name unique to this process, then move it onto `path`."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    write(tmp)
-    os.replace(tmp, path)
-    return path
-
-
-def atomic_write_text(path: Path, text: str) -> Path:
-    """Write UTF-8 text to `path` atomically."""
-    return atomic_write(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
 
 
 # -- the folder lock -------------------------------------------------------------------------------

@@ -42,6 +42,7 @@ import numpy as np
 from ..design import Design
 from ..evaluation.spec import EvalSpec
 from ..evaluation.transient import eddy_current_model, steel_conductivity
+from ..io.store import KeyedStore, atomic_write, savez
 
 BLOCK = 4  # equal steps per block
 RISE_STEPS = 10  # steps per lumped 63 % time during the rise
@@ -76,11 +77,10 @@ class EddyRun:
     steady_currents: np.ndarray  # (N,) A
 
     def save(self, path: Path) -> None:
+        """Write the run to `path` (.npz) atomically: parallel fits storing the same run cannot clash."""
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(".tmp.npz")
-        np.savez(tmp, t=self.t, currents=self.currents, gap_z=self.gap_z, gap_profile=self.gap_profile,
-                 steady_currents=self.steady_currents)
-        tmp.replace(path)
+        atomic_write(path, lambda tmp: savez(tmp, t=self.t, currents=self.currents, gap_z=self.gap_z,
+                                                gap_profile=self.gap_profile, steady_currents=self.steady_currents))
 
     @staticmethod
     def load(path: Path) -> EddyRun:
@@ -162,7 +162,8 @@ direction; `fixed` its σ_0. Runs are kept in
     def _path(self, label: tuple) -> Path | None:
         if self.folder is None:
             return None
-        return self.folder / (f"{self.key}_{label[1]}.npz" if label[0] == "k" else f"{self.key}_s{label[1]:.9e}.npz")
+        return KeyedStore(self.folder, ".npz").path(f"{self.key}_{label[1]}" if label[0] == "k"
+                                                    else f"{self.key}_s{label[1]:.9e}")
 
     def _stored(self, label: tuple) -> bool:
         path = self._path(label)

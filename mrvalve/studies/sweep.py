@@ -37,6 +37,7 @@ from ..design import config_hash, magnetics_hash
 from ..errors import MrvalveError
 from ..evaluation.figures import parse_column
 from ..io.files import atomic_write, atomic_write_text, folder_lock
+from ..io.store import KeyedStore
 from ..tables.store import cache_folder, is_stored
 from ..version import __version__
 from .parallel import check_jobs, parallel_map
@@ -181,7 +182,8 @@ def _compute(base: dict, todo: list[dict], cache: Path, where: tuple[int, str | 
     for batch in _phases(base, todo, cache):
         for _, (result, seconds) in parallel_map(fn, batch, *where):
             record = _record(result, seconds, base_hash)
-            atomic_write_text(folder / f"{record['id']}.json", json.dumps(record, indent=1))
+            KeyedStore(folder, ".json").write(record["id"], lambda tmp, r=record: tmp.write_text(
+                json.dumps(r, indent=1), encoding="utf-8"))
             done[record["id"]] = record
             if progress is not None:
                 progress(len(done), len(todo))

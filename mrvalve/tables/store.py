@@ -29,11 +29,10 @@ import yaml
 
 from ..design import Design
 from ..errors import MrvalveError, MrvalveWarning
-from ..io.files import atomic_write, atomic_write_text
+from ..io.store import KeyedStore, atomic_write, atomic_write_text, key_of
 from .table import CHECK_RTOL, Table
 
-TABLE_FILE = "table.json"
-HASH_CHARS = 20  # of the magnetics hash, naming a cached table's folder
+TABLE_FILE = "table.json"  # written last: a folder holding it holds a whole table
 
 
 def save_table(table: Table, folder: str | Path) -> Path:
@@ -58,8 +57,8 @@ def save_table(table: Table, folder: str | Path) -> Path:
         "quantities": {n: table.quantities[n].tolist() for n in names},
         "profiles": {p: {"z_m": z.tolist(), "H_Apm": h.tolist()} for p, (z, h) in table.profiles.items()},
     }
-    atomic_write_text(folder / TABLE_FILE, json.dumps(data, indent=1))
     atomic_write_text(folder / "meta.yaml", yaml.safe_dump(table.meta, sort_keys=False))
+    atomic_write_text(folder / TABLE_FILE, json.dumps(data, indent=1))  # last: `is_stored` reads it
     return folder
 
 
@@ -179,8 +178,9 @@ def table_folder(design: Design, out: str | Path | None) -> Path:
 
 
 def cache_folder(cache_dir: str | Path, key: str) -> Path:
-    """The folder of the cached table with hash `key` (a magnetics hash): ``cache_dir/tables/<key[:20]>``."""
-    return Path(cache_dir) / "tables" / key[:HASH_CHARS]
+    """The folder of the cached table with key `key` (`table_key`, or a magnetics hash, cut to the store's
+    KEY_CHARS): ``cache_dir/tables/<key[:20]>``."""
+    return KeyedStore(Path(cache_dir) / "tables").path(key_of(key))
 
 
 def is_stored(folder: str | Path) -> bool:

@@ -18,6 +18,7 @@ from typing import Any
 import yaml
 
 from ...evaluation.figures import parse_column
+from ...io.store import atomic_write, atomic_write_text
 from .result import CONVERGED_WITHIN, METHOD_NAMES, OptimisationResult
 from .study import Study, best_config
 
@@ -37,10 +38,7 @@ def write_outputs(result: OptimisationResult, study: Study, out_dir: str | Path)
 
 
 def _write(path: Path, text: str) -> Path:
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(path)
-    return path
+    return atomic_write_text(path, text)
 
 
 def _json_default(value: Any) -> Any:
@@ -225,16 +223,17 @@ def _write_history(path: Path, result: OptimisationResult, study: Study) -> Path
     req_cols = sorted({k for r in result.evaluations for k in r.figures if k.startswith("req")},
                       key=lambda k: (int(k[3:k.index(".")]), k))
     header = ["evaluation", *keys, "feasible", "score", "best_score", *objective_cols, *req_cols, "error"]
-    tmp = path.with_suffix(".csv.tmp")
-    with tmp.open("w", newline="", encoding="utf-8") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(header)
-        for (k, best), r in zip(result.history, result.evaluations, strict=True):
-            row = [k, *(r.params.get(key) for key in keys), r.feasible, _cell(r.score), _cell(best)]
-            row += [_cell(r.figures.get(c)) for c in objective_cols + req_cols]
-            writer.writerow(row + [r.error or ""])
-    tmp.replace(path)
-    return path
+
+    def write(tmp: Path) -> None:
+        with tmp.open("w", newline="", encoding="utf-8") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(header)
+            for (k, best), r in zip(result.history, result.evaluations, strict=True):
+                row = [k, *(r.params.get(key) for key in keys), r.feasible, _cell(r.score), _cell(best)]
+                row += [_cell(r.figures.get(c)) for c in objective_cols + req_cols]
+                writer.writerow(row + [r.error or ""])
+
+    return atomic_write(path, write)
 
 
 def _cell(x: float | None) -> str:
