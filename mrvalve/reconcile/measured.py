@@ -36,8 +36,8 @@ from typing import ClassVar
 import numpy as np
 import yaml
 
-from ..errors import MrvalveError
 from ..io.cells import cell_number
+from ..io.csvtable import CsvError, CsvTable, read_csv_table
 from ..io.files import atomic_write_text
 
 MIN_ROWS = 3
@@ -62,7 +62,7 @@ Cols = dict[Key, "_Column"]
 Vals = dict[Key, np.ndarray]  # SI values, one per data row
 
 
-class DataError(MrvalveError):
+class DataError(CsvError):
     """A measured-data file or its sidecar that cannot be read; the message names file, line and column."""
 
 
@@ -231,14 +231,7 @@ class _Column:
         return f"column {self.index + 1} ({self.name})"
 
 
-@dataclass(frozen=True)
-class _Table:
-    path: str
-    header_line: int
-    header: tuple[str, ...]
-    lines: tuple[int, ...]  # 1-based line of each data row
-    rows: tuple[tuple[str, ...], ...]
-    decimal_comma: bool
+_Table = CsvTable  # header, rows and their source lines (mrvalve.io.csvtable)
 
 
 @dataclass(frozen=True)
@@ -263,48 +256,13 @@ class _Given:
 # --- reading the table -------------------------------------------------------------------------
 
 
-def _read_text(path: Path, shown: str) -> str:
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise DataError(f"{shown}: file not found; check the path") from None
-    except OSError as exc:
-        raise DataError(f"{shown}: cannot be read ({exc.strerror}); check the path and its permissions") from None
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line = data.count(b"\n", 0, exc.start) + 1
-        raise DataError(f"{shown}:{line}: the file is not UTF-8 text; save it as UTF-8 CSV") from None
-
-
-def _delimiter(header: str) -> str:
-    return next((d for d in (",", ";", "\t") if d in header), ",")
-
-
-def _cells(shown: str, line: int, text: str, delim: str) -> tuple[str, ...]:
-    try:
-        return tuple(c.strip() for c in next(csv.reader([text], delimiter=delim, skipinitialspace=True)))
-    except csv.Error as exc:
-        raise DataError(f"{shown}:{line}: the line is not valid CSV ({exc}); check its quotes") from None
-
-
 def _read_table(path: str | Path) -> _Table:
-    shown = str(path)
-    text = _read_text(Path(path), shown).replace("\r\n", "\n").replace("\r", "\n")
-    kept = [(n, s) for n, s in enumerate(text.split("\n"), 1) if s.strip() and not s.lstrip().startswith("#")]
-    if not kept:
-        raise DataError(f"{shown}: the file has no header row; start it with the column names, e.g. t_s,current_A")
-    (header_line, header_text), body = kept[0], kept[1:]
-    delim = _delimiter(header_text)
-    header = _cells(shown, header_line, header_text, delim)
-    rows = tuple(_cells(shown, n, s, delim) for n, s in body)
-    for (n, _), row in zip(body, rows, strict=True):
-        if len(row) != len(header):
-            raise DataError(
-                f"{shown}:{n}: the row has {len(row)} cells but the header on line {header_line} names "
-                f"{len(header)} columns; give every row one cell per column"
-            )
-    return _Table(shown, header_line, header, tuple(n for n, _ in body), rows, delim != ",")
+    try:
+        tab = read_csv_table(path, example="t_s,current_A")
+        tab.check_widths()
+    except CsvError as exc:
+        raise DataError(str(exc), exc.path, exc.line, exc.column) from None
+    return tab
 
 
 # --- the header --------------------------------------------------------------------------------

@@ -13,7 +13,6 @@ The profile starts at its first row (t or x shifted to 0) and is resampled linea
 
 from __future__ import annotations
 
-import csv
 import math
 import warnings
 from dataclasses import dataclass
@@ -23,6 +22,7 @@ import numpy as np
 
 from ..errors import MrvalveError, MrvalveWarning
 from ..io.cells import cell_number
+from ..io.csvtable import CsvError, CsvTable, read_csv_table
 
 N0 = 0.1  # cycles/m, ISO 8608 reference spatial frequency
 ISO8608_CLASSES: dict[str, float] = {c: 16e-6 * 4**i for i, c in enumerate("ABCDEFGH")}  # G_d(n0), m³
@@ -311,106 +311,86 @@ def _names(quantity: str) -> str:
     return f"{', '.join(names[:-1])} or {names[-1]}"
 
 
-def _rows(path: Path, shown: str) -> tuple[list[tuple[int, list[str]]], bool]:
-    """The kept lines' cells, and whether cells may use a decimal comma (the separator is not a comma)."""
-    try:
-        text = path.read_bytes().decode("utf-8-sig")
-    except FileNotFoundError:
-        raise RoadError(f"{shown}: file not found; check the path") from None
-    except OSError as exc:
-        raise RoadError(f"{shown}: cannot be read ({exc.strerror}); check the path and its permissions") from None
-    except UnicodeDecodeError:
-        raise RoadError(f"{shown}: the file is not UTF-8 text; save it as UTF-8 CSV") from None
-    kept = [(n, s) for n, s in enumerate(text.splitlines(), 1) if s.strip() and not s.lstrip().startswith("#")]
-    if not kept:
-        raise RoadError(f"{shown}: the file has no header row; start it with the column names, e.g. t_s,z_mm")
-    delim = next((d for d in (",", ";", "\t") if d in kept[0][1]), ",")
-    try:
-        rows = [(n, [c.strip() for c in next(csv.reader([s], delimiter=delim))]) for n, s in kept]
-    except csv.Error as exc:
-        raise RoadError(f"{shown}: a line is not valid CSV ({exc}); check its quotes") from None
-    return rows, delim != ","
-
-
-def _column(at: str, i: int, name: str) -> _Column:
+def _column(tab: CsvTable, i: int, name: str) -> _Column:
     prefix = name.rpartition("_")[0].lower() if "_" in name else name.lower()
     quantity = _PREFIXES.get(prefix)
     if quantity is None:
-        raise RoadError(f"{at}column {i + 1} ({name}): unknown column; use a time ({_names('time')}) or distance "
-                        f"({_names('distance')}) column and a height column ({_names('height')})")
+        raise tab.error(f"unknown column; use a time ({_names('time')}) or distance ({_names('distance')}) column "
+                        f"and a height column ({_names('height')})", column=i)
     what, units = _COLUMNS[quantity]
     if name.lower() not in units:
-        raise RoadError(f"{at}column {i + 1} ({name}): unknown unit for {what} (use {_names(quantity)})")
+        raise tab.error(f"unknown unit for {what} (use {_names(quantity)})", column=i)
     return _Column(i, name, quantity, units[name.lower()])
 
 
-def _header(shown: str, line: int, header: list[str]) -> dict[str, _Column]:
-    at = f"{shown}:{line}: "
+def _header(tab: CsvTable) -> dict[str, _Column]:
     cols: dict[str, _Column] = {}
-    for i, name in enumerate(header):
-        col = _column(at, i, name)
+    for i, name in enumerate(tab.header):
+        col = _column(tab, i, name)
         if col.quantity in cols or (col.quantity != "height" and ({"time", "distance"} & set(cols))):
             other = cols.get(col.quantity) or cols.get("time") or cols["distance"]
-            raise RoadError(f"{at}{col.label}: {other.label} already gives the profile's {other.quantity}; "
-                            "keep only one of them")
+            raise tab.error(f"{other.label} already gives the profile's {other.quantity}; keep only one of them",
+                            column=i)
         cols[col.quantity] = col
     if "height" not in cols:
-        raise RoadError(f"{at}no height column; add one of {_names('height')}")
+        raise tab.error(f"no height column; add one of {_names('height')}")
     if "time" not in cols and "distance" not in cols:
-        raise RoadError(f"{at}no time or distance column; add one of {_names('time')}, {_names('distance')}")
+        raise tab.error(f"no time or distance column; add one of {_names('time')}, {_names('distance')}")
     return cols
 
 
-def _number(at: str, cell: str, comma: bool) -> float:
-    try:
-        return cell_number(cell, comma)
-    except ValueError as exc:
-        raise RoadError(f"{at}{cell!r} {exc}") from None
-
-
-def _values(shown: str, rows: list[tuple[int, list[str]]], col: _Column, width: int, comma: bool) -> np.ndarray:
+def _values(tab: CsvTable, col: _Column) -> np.ndarray:
     out = []
-    for line, cells in rows:
-        if len(cells) != width:
-            raise RoadError(f"{shown}:{line}: the row has {len(cells)} cells but the header names {width} columns; "
-                            "give every row one cell per column")
-        at = f"{shown}:{line}: {col.label}: "
-        if not cells[col.index]:
-            raise RoadError(f"{at}the cell is empty; fill it in or delete the row")
-        out.append(_number(at, cells[col.index], comma))
+    for row, cells in enumerate(tab.rows):
+        wrong = tab.width_error(row)
+        if wrong is not None:
+            raise wrong
+        cell = cells[col.index]
+        if not cell:
+            raise tab.error("the cell is empty; fill it in or delete the row", row, col.index)
+        try:
+            out.append(cell_number(cell, tab.decimal_comma))
+        except ValueError as exc:
+            raise tab.error(f"{cell!r} {exc}", row, col.index) from None
     return np.array(out) * col.factor
 
 
-def _increasing(shown: str, rows: list[tuple[int, list[str]]], col: _Column, x: np.ndarray) -> None:
+def _increasing(tab: CsvTable, col: _Column, x: np.ndarray) -> None:
     back = np.flatnonzero(np.diff(x) <= 0)
     if back.size:
         i = int(back[0]) + 1
-        raise RoadError(f"{shown}:{rows[i][0]}: {col.label}: {col.quantity} {rows[i][1][col.index]} does not "
-                        f"increase past {rows[i - 1][1][col.index]} on line {rows[i - 1][0]}; sort the rows and "
-                        "drop repeated samples")
+        raise tab.error(f"{col.quantity} {tab.rows[i][col.index]} does not increase past "
+                        f"{tab.rows[i - 1][col.index]} on line {tab.lines[i - 1]}; sort the rows and drop repeated "
+                        "samples", i, col.index)
 
 
 def road_from_csv(path: str | Path, speed: float | None = None, rate: float | None = None) -> Road:
     """A measured profile from CSV, resampled linearly to `rate` (Hz; default the file's median sample rate).
 
     A distance profile needs `speed` (m/s); a time profile has its speed in it, and refuses one. See the
-    module doc for the columns.
+    module doc for the columns. The file's mistakes are RoadErrors naming file, line and column.
     """
-    shown = str(path)
-    lines, comma = _rows(Path(path), shown)
-    (hline, header), body = lines[0], lines[1:]
-    cols = _header(shown, hline, header)
-    if len(body) < 2:
-        raise RoadError(f"{shown}: only {len(body)} data row{'' if len(body) == 1 else 's'}; a profile needs at "
+    try:
+        return _road_from_csv(path, speed, rate)
+    except CsvError as exc:
+        raise RoadError(str(exc)) from None
+
+
+def _road_from_csv(path: str | Path, speed: float | None, rate: float | None) -> Road:
+    tab = read_csv_table(path, example="t_s,z_mm")
+    shown, n = tab.path, len(tab.rows)
+    cols = _header(tab)
+    if n < 2:
+        raise RoadError(f"{shown}: only {n} data row{'' if n == 1 else 's'}; a profile needs at "
                         "least 2, so add rows or check that they are not commented out")
     axis = cols.get("time") or cols["distance"]
-    x = _values(shown, body, axis, len(header), comma)
-    z = _values(shown, body, cols["height"], len(header), comma)
-    _increasing(shown, body, axis, x)
+    x = _values(tab, axis)
+    z = _values(tab, cols["height"])
+    _increasing(tab, axis, x)
     if axis.quantity == "distance":
         if speed is None:
-            raise RoadError(f"{shown}:{hline}: {axis.label}: the profile is over distance; give it a speed "
-                            "(--speed, or speed_kmh in a ride: road) to drive it")
+            raise tab.error("the profile is over distance; give it a speed (--speed, or speed_kmh in a ride: road) "
+                            "to drive it", column=axis.index)
         x = x / _speed(speed)
     elif speed is not None:
         raise RoadError(f"{shown} is a time profile ({axis.label}), driven at the speed it was recorded at; "
@@ -420,7 +400,7 @@ def road_from_csv(path: str | Path, speed: float | None = None, rate: float | No
     try:
         grid = _times(t[-1], fs)
     except RoadError as exc:
-        raise RoadError(f"{shown}: the profile of {len(body)} rows lasts {t[-1]:g} s; {exc.detail}") from None
+        raise RoadError(f"{shown}: the profile of {n} rows lasts {t[-1]:g} s; {exc.detail}") from None
     return Road(f"{Path(path).name}", grid, np.interp(grid, t, z))
 
 
