@@ -21,6 +21,7 @@ import numpy as np
 
 from ..design import Design
 from ..io.store import KeyedStore, hash_key
+from ..tables.key import table_key
 from ..tables.table import Table
 from .response import StepResponse
 
@@ -65,5 +66,5 @@ def _key(design: Design, table: Table, voltages: dict[str, float]) -> str | None
     circuits = [(c.name, c.resistance, c.source_resistance, c.hot_resistance,
                  c.heating.time_constant if c.hot_resistance != c.resistance else None)
                 for c in design.geometry.coils]
-    return hash_key({"magnetics": magnetics, "axes": [a.tolist() for a in table.axes], "circuits": circuits,
-                        "voltages": sorted(voltages.items())})
+    return hash_key({"table": table_key(axes=table.axes, magnetics=magnetics), "circuits": circuits,
+                     "voltages": sorted(voltages.items())})

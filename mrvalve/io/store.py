@@ -38,6 +38,17 @@ def hash_key(data: Any) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:KEY_CHARS]
 
 
+def parts_key(*parts: Any, chars: int = KEY_CHARS) -> str:
+    """`chars` hex digits of the SHA-256 of `parts`: arrays by their bytes, anything else by its repr."""
+    import numpy as np
+
+    h = hashlib.sha256()
+    for p in parts:
+        h.update(np.asarray(p).tobytes() if isinstance(p, np.ndarray) else repr(p).encode())
+        h.update(b"|")
+    return h.hexdigest()[:chars]
+
+
 def key_of(digest: str) -> str:
     """A longer hex digest (e.g. a full SHA-256) cut to the store's key length, KEY_CHARS."""
     return digest[:KEY_CHARS]

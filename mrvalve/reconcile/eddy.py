@@ -29,7 +29,6 @@ t95 at 11 MS/m.
 
 from __future__ import annotations
 
-import hashlib
 import math
 import multiprocessing
 from collections.abc import Mapping, Sequence
@@ -42,7 +41,7 @@ import numpy as np
 from ..design import Design
 from ..evaluation.spec import EvalSpec
 from ..evaluation.transient import eddy_current_model, steel_conductivity
-from ..io.store import KeyedStore, atomic_write, savez
+from ..io.store import KeyedStore, atomic_write, parts_key, savez
 
 BLOCK = 4  # equal steps per block
 RISE_STEPS = 10  # steps per lumped 63 % time during the rise
@@ -50,6 +49,7 @@ FIRST_STEP_RATIO = 2000.0  # lumped 63 % time / first step
 HOLD = 2.5  # × lumped 95 % time: end of the held step ...
 HOLD_T63 = 4.0  # ... or this × the lumped 63 % time, if earlier
 NODES_PER_DECADE = 4  # σ lattice nodes per decade of s (S/m); see the module text for the accuracy
+DIGEST_CHARS = 16  # hex digits of a family key (`digest`): the names of the runs already on disk
 NEWTON_TOLERANCE = 1e-6  # ‖∇Φ‖/‖b‖ per step: currents within 2e-5 (of the steady one) of 1e-8's, 30 % fewer Newton
 
 
@@ -242,9 +242,6 @@ def _mix(weights: np.ndarray, arrays: list[np.ndarray]) -> np.ndarray:
 
 
 def digest(*parts) -> str:
-    """A short stable hash of `parts` (reprs of numbers, strings, tuples and arrays)."""
-    h = hashlib.sha256()
-    for p in parts:
-        h.update(np.asarray(p).tobytes() if isinstance(p, np.ndarray) else repr(p).encode())
-        h.update(b"|")
-    return h.hexdigest()[:16]
+    """A short stable hash of `parts` (reprs of numbers, strings, tuples and arrays): DIGEST_CHARS hex digits,
+    the names of the eddy runs (and reconcile's tables) already on disk."""
+    return parts_key(*parts, chars=DIGEST_CHARS)

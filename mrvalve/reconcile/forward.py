@@ -16,7 +16,6 @@ one prediction needs are made on `workers` processes.
 
 from __future__ import annotations
 
-import copy
 import math
 import os
 from collections.abc import Sequence
@@ -26,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..design import MAGNETIC_SECTIONS, Design, config_hash
+from ..design import Design
 from ..errors import MrvalveError
 from ..evaluation.gap import (
     gap_annulus,
@@ -43,7 +42,8 @@ from ..io.config import design_from_dict
 from ..risetime import LEVELS, first_crossing
 from ..solve import point_solver
 from ..tables import Table, build_table, cached_table
-from ..tables.grid import REVERSE_REACH
+from ..tables.grid import REVERSE_REACH, span_axis
+from ..tables.key import field_hash, table_key
 from .eddy import EddyRun, SigmaFamily, digest, region_conductivity, solve_all, step_grid
 from .measured import CurrentStep, FieldCurve, FlowCurve, Measurement, PressureStep, Static, Step
 
@@ -53,20 +53,6 @@ NEGATIVE_POINTS = 2  # below 0 A for valves with several coils (induced currents
 MAX_FAMILIES = 64  # eddy-current run families kept in memory (reduced ones are never dropped)
 WORKERS = 2  # processes for eddy-current runs by default (at most the CPU count)
 RIPPLE_BAND = 0.02  # of a table axis' span: rows of a ΔP–flow curve this close in current share pressure calls
-
-
-def field_hash(raw: dict) -> str:
-    """Hash of what the static field depends on: the magnetic sections without coil temperatures, heating,
-    supplies and material conductivities."""
-    magnetic = copy.deepcopy({k: raw[k] for k in MAGNETIC_SECTIONS if k in raw})
-    for coil in magnetic.get("coils", []):
-        coil.pop("temperature_C", None)
-        coil.pop("supply", None)
-        coil.pop("heating", None)
-    for spec in (magnetic.get("materials") or {}).values():
-        if isinstance(spec, dict):
-            spec.pop("conductivity", None)
-    return config_hash(magnetic)
 
 
 @dataclass(frozen=True)
@@ -105,7 +91,7 @@ class Forward:
     def table(self, design: Design) -> Table:
         """The lookup table of `design` on `axes`, built once per `field_hash` and axes (and kept in `cache_dir`:
         a rerun with data at other currents builds its own table)."""
-        key = digest(field_hash(design.raw), *self.axes)
+        key = table_key(design.raw, self.axes, static_field=True)
         if key not in self._tables:
             self._tables[key], _ = cached_table(design, self.cache_dir,
                                                 lambda: build_table(design, point_solver(design), self.axes), key)
@@ -371,13 +357,8 @@ def table_axes(design: Design, measurements: Sequence[Measurement]) -> tuple[np.
     for m in measurements:
         reach = np.maximum(reach, _reach(m, design))
     reach = np.where(reach > 0, reach, 1.0) * CURRENT_MARGIN
-    axes = []
-    for r in reach:
-        positive = np.linspace(0.0, r, POSITIVE_POINTS)
-        if len(coils) > 1:
-            positive = np.concatenate([np.linspace(-REVERSE_REACH * r, 0.0, NEGATIVE_POINTS + 1)[:-1], positive])
-        axes.append(positive)
-    return tuple(axes)
+    below = NEGATIVE_POINTS if len(coils) > 1 else 0
+    return tuple(span_axis(r, POSITIVE_POINTS, REVERSE_REACH, below) for r in reach)
 
 
 @singledispatch

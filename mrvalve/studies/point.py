@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from ..design import Design, config_hash
+from ..design import Design
 from ..errors import ConfigError, MrvalveError
 from ..evaluation.evaluate import Evaluation, evaluate
 from ..evaluation.figures import figure_columns
@@ -43,6 +43,7 @@ from ..system.ridespec import check_ride, ride_spec
 from ..system.spec import system_spec
 from ..tables.build import build_table
 from ..tables.grid import current_axes
+from ..tables.key import table_key
 from ..tables.store import cached_table
 from ..tables.table import Table
 from ..threads import one_thread
@@ -168,8 +169,7 @@ def _part_tables(design: Design, cache_dir: str | Path | None,
 
     out = []
     for _, axes in parts:
-        key = None if axes is None else config_hash({"magnetics": design.magnetics_hash,
-                                                     "axes": [a.tolist() for a in axes]})
+        key = table_key(axes=axes, magnetics=design.magnetics_hash)
         out.append(cached_table(design, cache_dir, lambda axes=axes: build_table(design, warm, axes), key))
     return out
 

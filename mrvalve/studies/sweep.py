@@ -33,11 +33,12 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from ..design import config_hash, magnetics_hash
+from ..design import config_hash
 from ..errors import MrvalveError
 from ..evaluation.figures import parse_column
 from ..io.files import atomic_write, atomic_write_text, folder_lock
 from ..io.store import KeyedStore
+from ..tables.key import table_key
 from ..tables.store import cache_folder, is_stored
 from ..version import __version__
 from .parallel import check_jobs, parallel_map
@@ -200,7 +201,7 @@ def _phases(base: dict, todo: list[dict], cache: Path) -> tuple[list[dict], list
     rest: list[dict] = []
     seen: set[str] = set()
     for params in todo:
-        key = magnetics_hash(with_params(base, params))
+        key = table_key(with_params(base, params))
         cached = is_stored(cache_folder(cache, key))
         (rest if cached or key in seen else first).append(params)
         seen.add(key)

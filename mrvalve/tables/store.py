@@ -30,6 +30,7 @@ import yaml
 from ..design import Design
 from ..errors import MrvalveError, MrvalveWarning
 from ..io.store import KeyedStore, atomic_write, atomic_write_text, key_of
+from .key import table_key
 from .table import CHECK_RTOL, Table
 
 TABLE_FILE = "table.json"  # written last: a folder holding it holds a whole table
@@ -192,12 +193,12 @@ def cached_table(design: Design, cache_dir: str | Path | None, build: Callable[[
                  key: str | None = None) -> tuple[Table, bool]:
     """(the table, whether it came from the cache): read from `cache_dir`, else `build()` and stored there.
 
-    The table's folder is named by `key`, by default the design's magnetics
-    hash; without a `cache_dir` the table is built and not stored.
+    The table's folder is named by `key` (`table_key`), by default that of the
+    design's own grid; without a `cache_dir` the table is built and not stored.
     """
     if cache_dir is None:
         return build(), False
-    folder = cache_folder(cache_dir, key or design.magnetics_hash)
+    folder = cache_folder(cache_dir, key or table_key(magnetics=design.magnetics_hash))
     if is_stored(folder):
         return load_table(folder), True
     table = build()

@@ -48,9 +48,7 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
-import numpy as np
-
-from ...tables.grid import DEFAULT_STEPS, REVERSE_REACH
+from ...tables.grid import DEFAULT_STEPS, REVERSE_REACH, span_axis
 
 DEFAULT_TABLE_STEPS = DEFAULT_STEPS  # table currents per coil when tables.currents gives no entry
 
@@ -167,8 +165,8 @@ def table_currents(raw: dict, design) -> dict[str, list[float]]:
                 out[coil.name] = entries[coil.name]
             continue
         reach = max(reach, 1.1 * (sum(ampere_turns) - ampere_turns[j]) / ampere_turns[j]) if multi else 0.0
-        positive = np.linspace(0.0, amps[j], max(2, steps - (1 if reach > 0 else 0)))
-        out[coil.name] = ([-reach * amps[j]] if reach > 0 else []) + [float(a) for a in positive]
+        below = 1 if reach > 0 else 0  # one point at the reverse reach
+        out[coil.name] = span_axis(amps[j], max(2, steps - below), reach, below).tolist()
     return out
 
 
