@@ -17,7 +17,7 @@ from shapely.geometry.polygon import orient
 from ..geometry.model import Geometry
 from ..magnetics.p2 import _QUAD_L
 from ..magnetics.solution import FieldMap, FieldSolution, MeshFieldMap
-from .figure import pyplot
+from .figure import finish_figure, pyplot
 
 FLUX_LINES = 26  # contour levels of ψ spanning its range (the two extremes are not drawn)
 # each P2 triangle (vertices 0-2, midpoints 3-5 of edges 01, 12, 20) as four linear ones
@@ -48,11 +48,8 @@ def field_map(geometry: Geometry, solution: FieldSolution, path: str | Path, zoo
     ax.set_title(f"{geometry.name}: |B| and flux lines ({currents})")
     _gap_profile(axp, solution)
     fig.tight_layout()
-    _label_regions(ax, geometry)
-    path = Path(path)
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    _label_regions(ax, geometry)  # after the layout: the labels sit on the laid-out map
+    return finish_figure(plt, fig, (), path, layout=False)
 
 
 def _gap_profile(axp, solution: FieldSolution) -> None:

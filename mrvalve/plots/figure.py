@@ -15,12 +15,18 @@ def pyplot():
     return plt
 
 
-def finish_figure(plt, fig, axes, path: Path) -> Path:
-    """Grid and legend on every axis, then save (130 dpi) and close."""
+DPI = 130  # of every figure the package saves
+
+
+def finish_figure(plt, fig, axes, path: str | Path, *, layout: bool = True) -> Path:
+    """Grid and legend on every axis in `axes` (none: the figure is decorated already), the tight layout
+    (unless `layout` is False: the caller laid it out), then save at DPI and close. The one save of a figure."""
     for a in axes:
         a.grid(alpha=0.3)
         a.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
+    if layout:
+        fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return path

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from ..evaluation.figures import parse_column
 from ..studies.optimise.result import METHOD_NAMES, OptimisationResult
-from .figure import pyplot
+from .figure import finish_figure, pyplot
 
 
 def write_optimisation_figures(result: OptimisationResult, out_dir: str | Path) -> OptimisationResult:
@@ -46,7 +46,7 @@ def convergence_plot(result: OptimisationResult, path: str | Path) -> Path:
     ax.set_title(f"{METHOD_NAMES[result.method]}, {result.coils} coil(s): "
                  f"{'feasible' if result.feasible else 'infeasible'}")
     ax.legend(loc="lower right")
-    return _save(plt, fig, Path(path))
+    return finish_figure(plt, fig, (), path)
 
 
 def pareto_plot(result: OptimisationResult, path: str | Path) -> Path:
@@ -65,12 +65,4 @@ def pareto_plot(result: OptimisationResult, path: str | Path) -> Path:
     ax.set_xlabel(f"{parse_column(a.column).label} ({a.sense})")
     ax.set_ylabel(f"{parse_column(b.column).label} ({b.sense})")
     ax.legend()
-    return _save(plt, fig, Path(path))
-
-
-def _save(plt, fig, path: Path) -> Path:
-    """Save at 110 dpi without a grid, as these figures always were (`field.finish_figure` adds one, at 130 dpi)."""
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return finish_figure(plt, fig, (), path)  # no grid, as these figures always were

@@ -16,7 +16,7 @@ import pandas as pd
 from ..errors import MrvalveError
 from ..evaluation.figures import is_figure, parse_column
 from ..studies.sweep import SweepResult, pareto_front
-from .figure import pyplot
+from .figure import finish_figure, pyplot
 
 DEFAULT_X = "step_small.current_t95_ms"
 DEFAULT_Y = "all.blocking_dp_bar"
@@ -66,11 +66,7 @@ def sweep_plot(
     ax.margins(0.08)
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=9)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return finish_figure(plt, fig, (), path)
 
 
 def _frame(result_or_df, parameters):
