@@ -146,6 +146,29 @@ def state_column(state: str, quantity: str, unit: str) -> str:
     return f"{state}.{quantity}_{unit}"
 
 
+def step_column(coil: str, quantity: str) -> str:
+    """``step_<coil>.<quantity>``; `quantity` ends with its unit (``current_t95_ms``), `coil` may be ``all``."""
+    return f"step_{coil}.{quantity}"
+
+
+def requirement_column(index: int, kind: str, part: str) -> str:
+    """``req<index>.<kind>.<part>``; `part` is ``value`` or ``margin``."""
+    return f"req{index}.{kind}.{part}"
+
+
+def renamed_column(name: str, state: Mapping[str, str] | None = None, coil: Mapping[str, str] | None = None) -> str:
+    """The column `name` with its state renamed by `state` or its step's coil by `coil` (names not in a map, and
+    every other kind of column, stay as they are)."""
+    column = parse_column(name)
+    head, _, rest = name.partition(".")
+    if column.scope == "step" and coil is not None:
+        stepped = head.removeprefix("step_")
+        return step_column(coil.get(stepped, stepped), rest)
+    if column.scope == "state" and state is not None:
+        return f"{state.get(head, head)}.{rest}"
+    return name
+
+
 def ride_column(road: str, case: str, quantity: str) -> str:
     """``ride.<road>.<case>.<quantity>``; `quantity` is one of `RIDE_QUANTITIES`."""
     return f"ride.{road}.{case}.{quantity}"
@@ -164,8 +187,8 @@ def figure_columns(ev: Evaluation) -> dict[str, float | None]:
     for st in ev.steps:
         out.update(_step_figures(st))
     for k, r in enumerate(ev.requirements):
-        out[f"req{k}.{r.kind}.value"] = r.value
-        out[f"req{k}.{r.kind}.margin"] = r.margin
+        out[requirement_column(k, r.kind, "value")] = r.value
+        out[requirement_column(k, r.kind, "margin")] = r.margin
     out["gap_mm"] = ev.annulus.gap * 1e3
     return out
 
@@ -194,7 +217,7 @@ def step_quantities(st: CoilStep) -> dict[str, float | None]:
 
 
 def _step_figures(st: CoilStep) -> dict[str, float | None]:
-    return {f"step_{st.name}.{name}": value for name, value in step_quantities(st).items()}
+    return {step_column(st.name, name): value for name, value in step_quantities(st).items()}
 
 
 def _ms(t: float) -> float | None:

@@ -48,6 +48,7 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
+from ...evaluation import figures
 from ...tables.grid import DEFAULT_STEPS, REVERSE_REACH, span_axis
 
 DEFAULT_TABLE_STEPS = DEFAULT_STEPS  # table currents per coil when tables.currents gives no entry
@@ -133,15 +134,12 @@ def _rename_table_entries(out: dict, raw: dict, old: list[str], new: list[str]) 
 
 def renamed_column(column: str, coil_map: dict[str, str], state_map: dict[str, str]) -> str:
     """A figure column of the config's coils as named for the new coils (``step_large.x`` → ``step_small.x``)."""
-    head, dot, rest = column.partition(".")
-    if not dot or not coil_map:
+    if not coil_map:
         return column
-    if head.startswith("step_"):
-        name = head[5:]
-        if name == "all" and len(set(coil_map.values())) == 1:
-            name = next(iter(coil_map.values()))
-        return f"step_{coil_map.get(name, name)}.{rest}"
-    return f"{state_map.get(head, head)}.{rest}"
+    steps = dict(coil_map)
+    if len(set(coil_map.values())) == 1:  # one coil left: the step on all coils is its step
+        steps.setdefault("all", next(iter(coil_map.values())))
+    return figures.renamed_column(column, state_map, steps)
 
 
 def table_currents(raw: dict, design) -> dict[str, list[float]]:

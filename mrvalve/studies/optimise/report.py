@@ -220,8 +220,8 @@ def _write_history(path: Path, result: OptimisationResult, study: Study) -> Path
     """One row per evaluation: parameters, score, best so far, objectives, requirement values and margins."""
     keys = [v.key for v in study.spec.variables]
     objective_cols = [o.column for o in study.spec.objectives if o.column != "score"]
-    req_cols = sorted({k for r in result.evaluations for k in r.figures if k.startswith("req")},
-                      key=lambda k: (int(k[3:k.index(".")]), k))
+    req_cols = sorted({k for r in result.evaluations for k in r.figures if parse_column(k).scope == "requirement"},
+                      key=lambda k: (int(parse_column(k).where), k))
     header = ["evaluation", *keys, "feasible", "score", "best_score", *objective_cols, *req_cols, "error"]
 
     def write(tmp: Path) -> None:

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-from ...evaluation.figures import parse_column, requirement_margins
+from ...evaluation.figures import parse_column, requirement_column, requirement_margins
 from ..point import PointResult
 from .spec import Constraint, Objective
 
@@ -71,8 +71,8 @@ def with_constraints(result: PointResult, constraints: Sequence[Constraint]) -> 
     for j, c in enumerate(constraints):
         value = result.figures.get(c.column)
         margins.append(c.margin(value))
-        figures[f"req{first + j}.constraint.value"] = value
-        figures[f"req{first + j}.constraint.margin"] = margins[-1]
+        figures[requirement_column(first + j, "constraint", "value")] = value
+        figures[requirement_column(first + j, "constraint", "margin")] = margins[-1]
     score = min([result.score, *margins]) if previous else min(margins)
     return replace(result, figures=figures, score=float(score),
                    feasible=bool(result.feasible and all(m >= 0 for m in margins)))
