@@ -434,14 +434,14 @@ def _table_for(design, folder: Path | None, foreign: bool):
     """The design's lookup table: the given folder, else results/<name> when current, else built now."""
     from .solve import point_solver
     from .tables.build import build_table
-    from .tables.store import load_table, matching_table, table_folder
+    from .tables.store import is_own_table, load_table, matching_table, table_folder
 
     if folder is not None:
         return matching_table(load_table(folder), design, folder, foreign_ok=foreign)
     default = table_folder(design, None)
     if (default / "table.json").exists():
         table = load_table(default)
-        if table.meta.get("magnetics_hash") == design.magnetics_hash:
+        if is_own_table(table, design):
             return table
     with _progress("building the lookup table") as advance:
         return build_table(design, point_solver(design), progress=advance)

@@ -167,10 +167,15 @@ def check_table(design: Design, folder: str | Path, fresh: Table, rtol: float = 
     """Differences between the committed table in `folder` and a freshly built one."""
     committed = load_table(folder)
     diffs = []
-    if committed.meta.get("magnetics_hash") != design.magnetics_hash:
+    if not is_own_table(committed, design):
         diffs.append("the config's geometry, coils, materials, solver or table grid changed since the committed "
                      "table was written (its magnetics hash differs)")
     return diffs + compare_tables(committed, fresh, rtol)
+
+
+def is_own_table(table: Table, design: Design) -> bool:
+    """Whether `table` was built from `design`'s magnetics (its metadata records the same magnetics hash)."""
+    return table.meta.get("magnetics_hash") == design.magnetics_hash
 
 
 def table_folder(design: Design, out: str | Path | None) -> Path:
@@ -218,7 +223,7 @@ def matching_table(table: Table, design: Design, folder: str | Path, foreign_ok:
     if table.coil_names != own:
         raise MrvalveError(f"{folder}: the table of {built_from} has coils {list(table.coil_names)}, "
                            f"but {design.name} ({design.source or 'this config'}) has {list(own)}")
-    if table.meta.get("magnetics_hash") == design.magnetics_hash:
+    if is_own_table(table, design):
         return table
     if foreign_ok:
         warnings.warn(f"{folder}: using the table of {built_from} for {design.name} (--foreign-table)",
