@@ -1,8 +1,9 @@
 """Lookup tables of gap field and coil flux linkage / inductance over a grid of coil currents.
 
 `Table` (table.py) is the type and its interpolation, `build_table` (build.py)
-solves a design on its current grid (grid.py), and store.py reads and writes
-table folders and keeps the cache.
+solves a design on its current grid (grid.py: `span_axis`, the one axis rule),
+key.py is a table's identity (`table_key`, the one key of every cache that
+keeps tables), and store.py reads and writes table folders and keeps the cache.
 """
 
 from .build import build_table
