@@ -29,7 +29,6 @@ t95 at 11 MS/m.
 
 from __future__ import annotations
 
-import hashlib
 import math
 import multiprocessing
 from collections.abc import Mapping, Sequence
@@ -42,6 +41,7 @@ import numpy as np
 from ..design import Design
 from ..evaluation.spec import EvalSpec
 from ..evaluation.transient import eddy_current_model, steel_conductivity
+from ..io.store import KeyedStore, atomic_write, parts_key, savez
 
 BLOCK = 4  # equal steps per block
 RISE_STEPS = 10  # steps per lumped 63 % time during the rise
@@ -49,6 +49,7 @@ FIRST_STEP_RATIO = 2000.0  # lumped 63 % time / first step
 HOLD = 2.5  # × lumped 95 % time: end of the held step ...
 HOLD_T63 = 4.0  # ... or this × the lumped 63 % time, if earlier
 NODES_PER_DECADE = 4  # σ lattice nodes per decade of s (S/m); see the module text for the accuracy
+DIGEST_CHARS = 16  # hex digits of a family key (`digest`): the names of the runs already on disk
 NEWTON_TOLERANCE = 1e-6  # ‖∇Φ‖/‖b‖ per step: currents within 2e-5 (of the steady one) of 1e-8's, 30 % fewer Newton
 
 
@@ -76,11 +77,10 @@ class EddyRun:
     steady_currents: np.ndarray  # (N,) A
 
     def save(self, path: Path) -> None:
+        """Write the run to `path` (.npz) atomically: parallel fits storing the same run cannot clash."""
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(".tmp.npz")
-        np.savez(tmp, t=self.t, currents=self.currents, gap_z=self.gap_z, gap_profile=self.gap_profile,
-                 steady_currents=self.steady_currents)
-        tmp.replace(path)
+        atomic_write(path, lambda tmp: savez(tmp, t=self.t, currents=self.currents, gap_z=self.gap_z,
+                                                gap_profile=self.gap_profile, steady_currents=self.steady_currents))
 
     @staticmethod
     def load(path: Path) -> EddyRun:
@@ -162,7 +162,8 @@ direction; `fixed` its σ_0. Runs are kept in
     def _path(self, label: tuple) -> Path | None:
         if self.folder is None:
             return None
-        return self.folder / (f"{self.key}_{label[1]}.npz" if label[0] == "k" else f"{self.key}_s{label[1]:.9e}.npz")
+        return KeyedStore(self.folder, ".npz").path(f"{self.key}_{label[1]}" if label[0] == "k"
+                                                    else f"{self.key}_s{label[1]:.9e}")
 
     def _stored(self, label: tuple) -> bool:
         path = self._path(label)
@@ -241,9 +242,6 @@ def _mix(weights: np.ndarray, arrays: list[np.ndarray]) -> np.ndarray:
 
 
 def digest(*parts) -> str:
-    """A short stable hash of `parts` (reprs of numbers, strings, tuples and arrays)."""
-    h = hashlib.sha256()
-    for p in parts:
-        h.update(np.asarray(p).tobytes() if isinstance(p, np.ndarray) else repr(p).encode())
-        h.update(b"|")
-    return h.hexdigest()[:16]
+    """A short stable hash of `parts` (reprs of numbers, strings, tuples and arrays): DIGEST_CHARS hex digits,
+    the names of the eddy runs (and reconcile's tables) already on disk."""
+    return parts_key(*parts, chars=DIGEST_CHARS)

@@ -33,10 +33,12 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from ..design import config_hash, magnetics_hash
+from ..design import config_hash
 from ..errors import MrvalveError
 from ..evaluation.figures import parse_column
 from ..io.files import atomic_write, atomic_write_text, folder_lock
+from ..io.store import KeyedStore
+from ..tables.key import table_key
 from ..tables.store import cache_folder, is_stored
 from ..version import __version__
 from .parallel import check_jobs, parallel_map
@@ -181,7 +183,8 @@ def _compute(base: dict, todo: list[dict], cache: Path, where: tuple[int, str | 
     for batch in _phases(base, todo, cache):
         for _, (result, seconds) in parallel_map(fn, batch, *where):
             record = _record(result, seconds, base_hash)
-            atomic_write_text(folder / f"{record['id']}.json", json.dumps(record, indent=1))
+            KeyedStore(folder, ".json").write(record["id"], lambda tmp, r=record: tmp.write_text(
+                json.dumps(r, indent=1), encoding="utf-8"))
             done[record["id"]] = record
             if progress is not None:
                 progress(len(done), len(todo))
@@ -198,7 +201,7 @@ def _phases(base: dict, todo: list[dict], cache: Path) -> tuple[list[dict], list
     rest: list[dict] = []
     seen: set[str] = set()
     for params in todo:
-        key = magnetics_hash(with_params(base, params))
+        key = table_key(with_params(base, params))
         cached = is_stored(cache_folder(cache, key))
         (rest if cached or key in seen else first).append(params)
         seen.add(key)

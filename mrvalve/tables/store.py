@@ -29,11 +29,11 @@ import yaml
 
 from ..design import Design
 from ..errors import MrvalveError, MrvalveWarning
-from ..io.files import atomic_write, atomic_write_text
+from ..io.store import KeyedStore, atomic_write, atomic_write_text, key_of
+from .key import table_key
 from .table import CHECK_RTOL, Table
 
-TABLE_FILE = "table.json"
-HASH_CHARS = 20  # of the magnetics hash, naming a cached table's folder
+TABLE_FILE = "table.json"  # written last: a folder holding it holds a whole table
 
 
 def save_table(table: Table, folder: str | Path) -> Path:
@@ -58,8 +58,8 @@ def save_table(table: Table, folder: str | Path) -> Path:
         "quantities": {n: table.quantities[n].tolist() for n in names},
         "profiles": {p: {"z_m": z.tolist(), "H_Apm": h.tolist()} for p, (z, h) in table.profiles.items()},
     }
-    atomic_write_text(folder / TABLE_FILE, json.dumps(data, indent=1))
     atomic_write_text(folder / "meta.yaml", yaml.safe_dump(table.meta, sort_keys=False))
+    atomic_write_text(folder / TABLE_FILE, json.dumps(data, indent=1))  # last: `is_stored` reads it
     return folder
 
 
@@ -167,10 +167,15 @@ def check_table(design: Design, folder: str | Path, fresh: Table, rtol: float = 
     """Differences between the committed table in `folder` and a freshly built one."""
     committed = load_table(folder)
     diffs = []
-    if committed.meta.get("magnetics_hash") != design.magnetics_hash:
+    if not is_own_table(committed, design):
         diffs.append("the config's geometry, coils, materials, solver or table grid changed since the committed "
                      "table was written (its magnetics hash differs)")
     return diffs + compare_tables(committed, fresh, rtol)
+
+
+def is_own_table(table: Table, design: Design) -> bool:
+    """Whether `table` was built from `design`'s magnetics (its metadata records the same magnetics hash)."""
+    return table.meta.get("magnetics_hash") == design.magnetics_hash
 
 
 def table_folder(design: Design, out: str | Path | None) -> Path:
@@ -179,8 +184,9 @@ def table_folder(design: Design, out: str | Path | None) -> Path:
 
 
 def cache_folder(cache_dir: str | Path, key: str) -> Path:
-    """The folder of the cached table with hash `key` (a magnetics hash): ``cache_dir/tables/<key[:20]>``."""
-    return Path(cache_dir) / "tables" / key[:HASH_CHARS]
+    """The folder of the cached table with key `key` (`table_key`, or a magnetics hash, cut to the store's
+    KEY_CHARS): ``cache_dir/tables/<key[:20]>``."""
+    return KeyedStore(Path(cache_dir) / "tables").path(key_of(key))
 
 
 def is_stored(folder: str | Path) -> bool:
@@ -192,12 +198,12 @@ def cached_table(design: Design, cache_dir: str | Path | None, build: Callable[[
                  key: str | None = None) -> tuple[Table, bool]:
     """(the table, whether it came from the cache): read from `cache_dir`, else `build()` and stored there.
 
-    The table's folder is named by `key`, by default the design's magnetics
-    hash; without a `cache_dir` the table is built and not stored.
+    The table's folder is named by `key` (`table_key`), by default that of the
+    design's own grid; without a `cache_dir` the table is built and not stored.
     """
     if cache_dir is None:
         return build(), False
-    folder = cache_folder(cache_dir, key or design.magnetics_hash)
+    folder = cache_folder(cache_dir, key or table_key(magnetics=design.magnetics_hash))
     if is_stored(folder):
         return load_table(folder), True
     table = build()
@@ -217,7 +223,7 @@ def matching_table(table: Table, design: Design, folder: str | Path, foreign_ok:
     if table.coil_names != own:
         raise MrvalveError(f"{folder}: the table of {built_from} has coils {list(table.coil_names)}, "
                            f"but {design.name} ({design.source or 'this config'}) has {list(own)}")
-    if table.meta.get("magnetics_hash") == design.magnetics_hash:
+    if is_own_table(table, design):
         return table
     if foreign_ok:
         warnings.warn(f"{folder}: using the table of {built_from} for {design.name} (--foreign-table)",
