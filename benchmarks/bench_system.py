@@ -22,6 +22,7 @@ from pathlib import Path
 from threadpoolctl import threadpool_limits
 
 import mrvalve
+from mrvalve.case import case_of
 from mrvalve.system.figures import system_columns
 from mrvalve.system.quarter_car import ride_for
 from mrvalve.system.roads import iso8608_road
@@ -47,22 +48,25 @@ def main() -> None:
     args = parser.parse_args()
     design = mrvalve.load_design(ROOT / "configs" / "system" / "mr4s4.yaml")
     table = mrvalve.load_table(ROOT / "results" / "dual_coil_120")
-    spec = system_spec(design).strut
+    system, evaluation = system_spec(design), mrvalve.eval_spec(design)
+    spec = system.strut
     settings = [named_setting(design, spec, n) for n in SETTING_NAMES]
     road = iso8608_road("D", speed=50 / 3.6, duration=20.0, seed=1)
     cases = {
-        "valve map, 14 settings": lambda: strut_valve_map(design, table, spec, settings),
-        "characterisation, 14 settings × 4 speeds": lambda: characterise(design, table, spec, settings),
-        "20 s class D ride, soft_0": lambda: ride_for(design, table, road, "soft_0"),
-        "20 s class D ride, hard_0": lambda: ride_for(design, table, road, "hard_0"),
-        "20 s class D ride, lock": lambda: ride_for(design, table, road, "lock"),
-        "20 s class D ride, skyhook 5000 N·s/m, 10 ms delay": lambda: ride_for(design, table, road, "soft_0",
-                                                                                5000.0, 0.010),
+        "valve map, 14 settings": lambda: strut_valve_map(design, table, spec, settings, evaluation),
+        "characterisation, 14 settings × 4 speeds": lambda: characterise(design, table, spec, settings, evaluation),
+        "20 s class D ride, soft_0": lambda: ride_for(design, table, system, evaluation, road, "soft_0"),
+        "20 s class D ride, hard_0": lambda: ride_for(design, table, system, evaluation, road, "hard_0"),
+        "20 s class D ride, lock": lambda: ride_for(design, table, system, evaluation, road, "lock"),
+        "20 s class D ride, skyhook 5000 N·s/m, 10 ms delay": lambda: ride_for(design, table, system, evaluation,
+                                                                                road, "soft_0", 5000.0, 0.010),
     }
     ride_design = mrvalve.load_design(ROOT / "configs" / "optimise" / "ride_comfort.yaml")
     ride_table = mrvalve.build_table(ride_design, mrvalve.point_solver(ride_design))  # its own grid
     cases["ride optimiser: the evaluator, one design"] = lambda: mrvalve.evaluate(ride_design, ride_table)
-    cases["ride optimiser: its system figures, one design"] = lambda: system_columns(ride_design, ride_table)
+    ride_case = case_of(ride_design)
+    cases["ride optimiser: its system figures, one design"] = lambda: system_columns(
+        ride_design, ride_table, ride_case.evaluation, ride_case.system, ride_case.ride)
     print(f"| case | wall (best of {args.repeats}, one core) |\n|---|---:|")
     with threadpool_limits(limits=1):
         for name, fn in cases.items():

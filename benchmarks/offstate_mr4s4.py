@@ -144,7 +144,7 @@ def gap_ratio_table(variants: dict, table) -> str:
 def strut_rows(design, table) -> dict[str, tuple[np.ndarray, np.ndarray, list]]:
     spec = system_spec(design).strut
     settings = [named_setting(design, spec, n) for n in SETTINGS]
-    char = characterise(design, table, spec, settings, SPEEDS)
+    char = characterise(design, table, spec, settings, eval_spec(design), SPEEDS)
     out = {}
     for name in SETTINGS:
         _, comp, ext = force_velocity(char, name)

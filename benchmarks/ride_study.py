@@ -21,6 +21,7 @@ import copy
 from pathlib import Path
 
 import mrvalve
+from mrvalve.case import case_of
 from mrvalve.system.quarter_car import ride_case, ride_with_error
 from mrvalve.system.roads import iso8608_road
 
@@ -40,7 +41,8 @@ def scaled(design, scale: float):
 
 def figures(design, table, road, setting: str, gain: float | None = None, delay: float = 0.0):
     """(figures, errors) of one case, with the integration error estimate."""
-    law, vehicle, control = ride_case(design, table, setting, gain, delay)
+    case = case_of(design, system=True, ride=False)
+    law, vehicle, control = ride_case(design, table, case.system, case.evaluation, setting, gain, delay)
     _, f, e = ride_with_error(law, vehicle, road, control)
     return f, e
 

@@ -302,7 +302,7 @@ def transient(
     csv: Annotated[Path | None, typer.Option(metavar="FILE", help="the time series as CSV")] = None,
 ) -> None:
     """Voltage-driven coils with eddy currents in the solid steel (implicit BDF2 time stepping)."""
-    from .evaluation.spec import eval_spec
+    from .evaluation.spec import response_spec
     from .evaluation.transient import simulate_step, steel_conductivity
     from .io.transient_csv import write_csv
     from .magnetics.transient import SwitchOff
@@ -319,8 +319,7 @@ def transient(
         if not (math.isfinite(duration) and duration > 0):
             raise MrvalveError(f"--duration: must be a finite number of seconds > 0, got {duration:g}")
         off = SwitchOff(mode="diode") if switch_off else None
-        overrides = (steel_conductivity(design, eval_spec(design).response.steel_conductivity)
-                     if "response" in design.raw else {})
+        overrides = steel_conductivity(design, response_spec(design).steel_conductivity)
         result = simulate_step(design, voltages, duration, steps=steps, switch_off=off, conductivity=overrides)
         data = _transient_summary(result, voltages)
         if as_json:
@@ -408,18 +407,18 @@ def evaluate(
                                                                        "response.model")] = None,
 ) -> None:
     """Pressure drop, blocking, dynamic range and switching response, scored against the requirements."""
+    from .case import load_case
     from .evaluation.evaluate import evaluate as run_evaluation
     from .evaluation.report import evaluation_summary, evaluation_text
-    from .evaluation.spec import eval_spec
     from .plots.evaluation import evaluation_plots
 
     with _guarded():
         if plot is not None:
             writable_folder(plot, "--plot")
-        design = load_design(config)
-        spec = eval_spec(design)
+        case = load_case(config, system=False, response=response)
+        design, spec = case.design, case.evaluation
         lookup = _table_for(design, table, foreign_table)
-        result = run_evaluation(design, lookup, spec, response=response)
+        result = run_evaluation(design, lookup, spec, case.response, annulus=case.annulus)
         data = evaluation_summary(result)
         if as_json:
             _print_json(data, allow_nan=False, default=str)
@@ -473,11 +472,11 @@ def strut(
             writable_folder(plot, "--plot")
         step = _strut_step(strut_characterisation)
         _check_strut_options(velocity or [], amplitude, step)
-        design = load_design(config)
-        spec = _system(design).strut
+        case = _system_case(config)
+        design, spec = case.design, case.system.strut
         speeds = tuple(v * MM for v in velocity) if velocity else (0.01, 0.05, 0.1, 0.2)
-        char = strut_characterisation(design, _table_for(design, None, False), setting or None, speeds,
-                                      amplitude * MM)
+        char = strut_characterisation(design, _table_for(design, None, False), case.system, case.evaluation,
+                                      setting or None, speeds, amplitude * MM)
         _warn(strut_warnings(char, spec))
         data = strut_summary(char, spec)
         if as_json:
@@ -519,19 +518,21 @@ def _check_strut_options(velocities: list[float], amplitude: float, step: float)
                            f"triangle's {step * 1e3:g} mm steps of travel, for the force at x = 0 to be sampled")
 
 
-def _system(design):
-    """The design's strut and vehicle specs: a note for each section defaults stand in for, a warning for
-    each implausible static figure."""
-    from .system.spec import implausible, missing_sections, system_spec
+def _system_case(config: Path):
+    """The config's case with its strut and vehicle specs: a note for each section defaults stand in for, a
+    warning for each implausible static figure."""
+    from .case import load_case
+    from .system.spec import implausible
 
-    system = system_spec(design)  # a mistake first: the note is for a run that goes ahead
-    missing = missing_sections(design)
+    case = load_case(config, system=True, ride=False)  # a mistake first: the note is for a run that goes ahead
+    design, system = case.design, case.system
+    missing = system.defaults
     if missing:
         stand_in = {"strut": "the reconstructed MR4S4 strut", "vehicle": "the thesis' quarter car (§7.1)"}
         typer.echo(f"note: {design.source} has no {' or '.join(m + ':' for m in missing)} section; the defaults "
                    f"stand in: {', '.join(stand_in[m] for m in missing)}", err=True)
     _warn(implausible(system, str(design.source)))
-    return system
+    return case
 
 
 LONG_RIDE_S = 120.0  # s of road above which each case's start is reported
@@ -573,8 +574,8 @@ def ride(
         if plot is not None:
             writable_folder(plot, "--plot")
         _check_ride_options(speed, duration, skyhook, delay, tolerance)
-        design = load_design(config)
-        system = _system(design)
+        valve = _system_case(config)
+        design, system = valve.design, valve.system
         profile = named_road(road, None if speed is None else speed / 3.6, duration, seed)
         if too_long(profile.duration):
             raise MrvalveError(f"--road {road}: the profile's {too_long(profile.duration)}, or give --duration")
@@ -587,7 +588,8 @@ def ride(
         with _ride_status(profile.duration, len(runs)) as stage:
             for k, (case, name, gain) in enumerate(runs, 1):
                 stage(f"case {k} of {len(runs)} ({case}) over {profile.duration:g} s of road")
-                law, vehicle, control = ride_case(design, table, name, gain, (delay or 0.0) * 1e-3)
+                law, vehicle, control = ride_case(design, table, system, valve.evaluation, name, gain,
+                                                  (delay or 0.0) * 1e-3)
                 cases[case], figures[case], errors[case] = ride_with_error(law, vehicle, profile, control, tolerance)
         for case, run in cases.items():
             _warn(ride_warnings(case, run, system.strut, figures[case], errors[case]))

@@ -3,7 +3,7 @@ reconcile stay apart, and the command line starts without the heavy libraries.
 
 Layers, lowest first (a module may import its own layer and those below it):
 units/errors/risetime/version/hermite → materials, coil, geometry → magnetics → design → io → tables, solve
-→ hydraulics → evaluation → studies | reconcile → plots → cli.
+→ hydraulics → evaluation → system → case → studies | reconcile → plots → cli.
 """
 
 from __future__ import annotations
@@ -27,9 +27,10 @@ LAYERS = {
     "hydraulics": 6,
     "evaluation": 7,
     "system": 8,
-    "studies": 9, "reconcile": 9,
-    "plots": 10,
-    "cli": 11, "console": 11, "__main__": 11,
+    "case": 9,
+    "studies": 10, "reconcile": 10,
+    "plots": 11,
+    "cli": 12, "console": 12, "__main__": 12,
 }
 APART = {("studies", "reconcile"), ("reconcile", "studies")}
 

@@ -26,7 +26,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 from ..units import BAR
-from .evaluate import CoilStep, Evaluation, StateResult
+from .evaluate import Evaluation, StateResult
+from .stepmodel import CoilStep
 
 UNITS = {"ms": "ms", "bar": "bar", "kApm": "kA/m", "W": "W", "lps": "L/s", "mm": "mm"}  # name suffix → unit
 SIGNALS = ("current", "field", "pressure")  # step signals with 63 % / 95 % times

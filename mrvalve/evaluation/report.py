@@ -7,8 +7,9 @@ from typing import Any
 import numpy as np
 
 from ..units import BAR
-from .evaluate import TRANSIENT_DURATION, Evaluation
+from .evaluate import Evaluation
 from .figures import step_quantities
+from .stepmodel import TRANSIENT_DURATION
 
 
 def evaluation_summary(ev: Evaluation) -> dict[str, Any]:

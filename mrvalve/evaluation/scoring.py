@@ -36,6 +36,7 @@ from ..design import Design
 from .evaluate import Evaluation
 from .requirements import check_requirements, score
 from .spec import EvalSpec
+from .stepmodel import step_model
 
 RESPONSE_KINDS = ("response_t95", "response_t63")
 STATE_KINDS = ("off_state_dp", "blocking_dp", "gap_field", "dynamic_range", "power", "dp_band")
@@ -64,12 +65,13 @@ def scored_axes(spec: EvalSpec, coil_names: tuple[str, ...], axes: tuple[np.ndar
     `steady` maps each driven coil to its steady step current V/(R + Rs) (A).
     `spec` is a `scored_spec`; its steps name coils (or ``all``).
     """
+    steady_only = step_model(spec.response).steady_only
     picked: list[set[int]] = [set() for _ in axes]
     for state in spec.states:
         _add_point(picked, axes, state.currents)
     for step in spec.steps or ():
         driven = coil_names if step == "all" else (step,)
-        if spec.response.model == "transient":
+        if steady_only:
             _add_point(picked, axes, [steady[n] if n in driven else 0.0 for n in coil_names])
             continue
         for k, (name, axis) in enumerate(zip(coil_names, axes, strict=True)):

@@ -147,6 +147,14 @@ def eval_spec(design: Design) -> EvalSpec:
         raise _at_line(exc, design) from None
 
 
+def response_spec(design: Design) -> ResponseSpec:
+    """Validate the ``response`` section alone (what the eddy-current solver needs); errors as `eval_spec`'s."""
+    try:
+        return _response(Section(design.raw, "", Source(design.source)).mapping("response", {}))
+    except ConfigError as exc:
+        raise _at_line(exc, design) from None
+
+
 def _at_line(exc: ConfigError, design: Design) -> ConfigError:
     """`exc` placed at its key's line when the design is its config file as written (read again only here)."""
     path = Path(design.source)

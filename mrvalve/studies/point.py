@@ -28,21 +28,20 @@ from typing import Any
 
 import numpy as np
 
+from ..case import Case, case_of
 from ..design import Design, config_hash
 from ..errors import ConfigError, MrvalveError
 from ..evaluation.evaluate import Evaluation, evaluate
 from ..evaluation.figures import figure_columns
 from ..evaluation.scoring import merged, scored_parts, scored_spec
-from ..evaluation.spec import EvalSpec, eval_spec
+from ..evaluation.spec import EvalSpec
 from ..evaluation.stepstore import StepStore
 from ..io.config import design_from_dict
 from ..io.keypath import set_key
 from ..solve import point_solver
-from ..system.figures import has_system, system_columns
-from ..system.ridespec import check_ride, ride_spec
-from ..system.spec import system_spec
+from ..system.figures import system_columns
+from ..system.ridespec import check_ride
 from ..tables.build import build_table
-from ..tables.grid import current_axes
 from ..tables.store import cached_table
 from ..tables.table import Table
 from ..threads import one_thread
@@ -83,11 +82,18 @@ def single_threaded() -> Iterator[None]:
         yield
 
 
-def tabulate_and_evaluate(design: Design, cache_dir: str | Path | None) -> tuple[Evaluation, bool]:
+def tabulate_and_evaluate(case: Case, cache_dir: str | Path | None) -> tuple[Evaluation, bool]:
     """(the evaluation, whether the table came from the cache): the one place a design is tabulated and evaluated."""
+    design = case.design
     with single_threaded():
-        table, cached = cached_table(design, cache_dir, lambda: build_table(design, point_solver(design)))
-        return evaluate(design, table), cached
+        table, cached = cached_table(design, cache_dir, lambda: build_table(design, point_solver(design), case.axes))
+        return _evaluate(case, table), cached
+
+
+def _evaluate(case: Case, table: Table, spec: EvalSpec | None = None, store: StepStore | None = None) -> Evaluation:
+    """`evaluate` of the case on `table`, under `spec` (default the case's own)."""
+    return evaluate(case.design, table, case.evaluation if spec is None else spec, case.response, store,
+                    case.annulus)
 
 
 def evaluate_point(raw: dict, params: dict[str, Any], cache_dir: str | Path | None = None,
@@ -107,16 +113,18 @@ def evaluate_point(raw: dict, params: dict[str, Any], cache_dir: str | Path | No
         return PointResult(params=params, error=design)
     try:
         with single_threaded():
-            spec = scored_spec(eval_spec(design)) if scored else None
-            parts = [(None, None)] if spec is None else _scored_parts(design, spec)
-            tables = _part_tables(design, cache_dir, parts)
+            case = case_of(design, system=False if scored else None)
+            spec = scored_spec(case.evaluation) if scored else None
+            parts = [(None, None)] if spec is None else _scored_parts(case, spec)
+            tables = _part_tables(case, cache_dir, parts)
     except MrvalveError as exc:
         return PointResult(params=params, error=str(exc), magnetics_hash=design.magnetics_hash)
     cached = all(c for _, c in tables)
     try:
         with single_threaded():
-            evaluation = _evaluation(design, spec, parts, [table for table, _ in tables], cache_dir)
-            figures = {**figure_columns(evaluation), **({} if scored else system_columns(design, tables[0][0]))}
+            evaluation = _evaluation(case, spec, parts, [table for table, _ in tables], cache_dir)
+            system = {} if scored else system_columns(design, tables[0][0], case.evaluation, case.system, case.ride)
+            figures = {**figure_columns(evaluation), **system}
     except MrvalveError as exc:
         return PointResult(params=params, error=str(exc), magnetics_hash=design.magnetics_hash,
                            table_cached=cached, table_built=not cached)
@@ -131,33 +139,34 @@ def evaluate_point(raw: dict, params: dict[str, Any], cache_dir: str | Path | No
     )
 
 
-def _scored_parts(design: Design, spec: EvalSpec) -> list[tuple[EvalSpec, tuple[np.ndarray, ...]]]:
+def _scored_parts(case: Case, spec: EvalSpec) -> list[tuple[EvalSpec, tuple[np.ndarray, ...]]]:
     """(spec, table sub-grid in A) of each share of what the design's score reads (`scoring.scored_parts`)."""
-    coils = design.geometry.coils
+    coils = case.design.geometry.coils
     steady = {c.name: c.supply_voltage / (c.resistance + c.source_resistance) for c in coils if c.supply_voltage}
-    parts = scored_parts(spec, tuple(c.name for c in coils), current_axes(design), steady)
+    parts = scored_parts(spec, tuple(c.name for c in coils), case.axes, steady)
     return [(part.spec, part.axes) for part in parts] or [(None, None)]  # no requirement reads the table: one whole
 
 
-def _evaluation(design: Design, spec: EvalSpec | None, parts: list, tables: list[Table],
+def _evaluation(case: Case, spec: EvalSpec | None, parts: list, tables: list[Table],
                 cache_dir: str | Path | None) -> Evaluation:
     """The design's evaluation: on its one whole table, or merged from its scored parts' tables.
 
     With a cache folder, coupled step responses are kept in its ``steps/`` (`evaluation.stepstore`).
     """
     if parts[0][0] is None:
-        return evaluate(design, tables[0], store=None if cache_dir is None else StepStore(Path(cache_dir) / "steps"))
-    return merged(design, spec,
-                  [evaluate(design, table, part) for (part, _), table in zip(parts, tables, strict=True)])
+        return _evaluate(case, tables[0], store=None if cache_dir is None else StepStore(Path(cache_dir) / "steps"))
+    evaluations = [_evaluate(case, table, part) for (part, _), table in zip(parts, tables, strict=True)]
+    return merged(case.design, spec, evaluations)
 
 
-def _part_tables(design: Design, cache_dir: str | Path | None,
+def _part_tables(case: Case, cache_dir: str | Path | None,
                  parts: list[tuple[EvalSpec | None, tuple[np.ndarray, ...] | None]]) -> list[tuple[Table, bool]]:
-    """(table, whether it came from the cache) on each part's sub-grid (None: the config's whole grid).
+    """(table, whether it came from the cache) on each part's sub-grid (None: the case's whole grid).
 
     One discretisation serves every part, and each part's first solve warm-starts from the previous part's
     last solution. A sub-grid's table is cached under its own key (magnetics hash and currents).
     """
+    design = case.design
     solve = point_solver(design)
     last: list = [None]
 
@@ -170,7 +179,8 @@ def _part_tables(design: Design, cache_dir: str | Path | None,
     for _, axes in parts:
         key = None if axes is None else config_hash({"magnetics": design.magnetics_hash,
                                                      "axes": [a.tolist() for a in axes]})
-        out.append(cached_table(design, cache_dir, lambda axes=axes: build_table(design, warm, axes), key))
+        grid = case.axes if axes is None else axes
+        out.append(cached_table(design, cache_dir, lambda grid=grid: build_table(design, warm, grid), key))
     return out
 
 
@@ -207,9 +217,7 @@ def check_shared_settings(configs: Iterable[dict], varied: Sequence[str], where:
         except (MrvalveError, TypeError, ValueError):
             continue
         try:
-            current_axes(design)
-            eval_spec(design)
-            _check_system(design)
+            _check_ride(case_of(design))
         except ConfigError as exc:
             if not _touched(exc.key, varied):
                 raise ConfigError(exc.key, exc.message, where(exc.key)) from None
@@ -218,14 +226,10 @@ def check_shared_settings(configs: Iterable[dict], varied: Sequence[str], where:
         raise ConfigError(first.key, f"{first.message} (no design point can be built)", where(first.key))
 
 
-def _check_system(design: Design) -> None:
-    """Validate the ``strut:``, ``vehicle:`` and ``ride:`` sections, and build the ride's roads once."""
-    if not has_system(design.raw):
-        return
-    system_spec(design)
-    ride = ride_spec(design)
-    if ride is not None:
-        check_ride(ride)
+def _check_ride(case: Case) -> None:
+    """Build the ride's roads once (the case has validated its sections)."""
+    if case.ride is not None:
+        check_ride(case.ride)
 
 
 def _touched(key: str, varied: Sequence[str]) -> bool:

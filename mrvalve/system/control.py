@@ -15,11 +15,9 @@ import math
 from dataclasses import dataclass
 
 from ..design import Design
-from ..evaluation.evaluate import TRANSIENT_DURATION
-from ..evaluation.gap import gap_annulus, lagged_field_dp, step_field_dp, supply_step
-from ..evaluation.spec import EvalSpec, eval_spec
-from ..evaluation.transient import eddy_current_model
-from ..risetime import LEVELS, first_crossing
+from ..evaluation.gap import gap_annulus
+from ..evaluation.spec import EvalSpec
+from ..evaluation.stepmodel import StepModel, step_model
 from ..tables.table import Table
 from .settings import Setting
 
@@ -45,22 +43,12 @@ def lag_factor(dt: float, tau: float) -> float:
     return 1.0 if tau <= 0.0 else -math.expm1(-dt / tau)
 
 
-def valve_lag(design: Design, table: Table, coil: str, spec: EvalSpec | None = None) -> float:
+def valve_lag(design: Design, table: Table, coil: str, spec: EvalSpec, model: StepModel | None = None) -> float:
     """s: 63 % time of the field-induced ΔP after a supply step on `coil` alone, as `mrvalve evaluate` reports it.
 
-    `response.model: lumped` integrates the table's λ(i); `transient` runs the eddy-current solver.
+    `model` (default: the spec's ``response``) says how: lumped integrates the table's λ(i), transient runs
+    the eddy-current solver.
     """
-    spec = eval_spec(design) if spec is None else spec
-    c = next(c for c in design.geometry.coils if c.name == coil)
-    flow = spec.hydraulics.response_flow
+    model = step_model(spec.response) if model is None else model
     annulus = gap_annulus(design, spec.hydraulics.extra_length)
-    probe = design.geometry.probes[0].name
-    if spec.response.model == "transient":
-        tr = eddy_current_model(design, spec).step({coil: c.supply_voltage}, TRANSIENT_DURATION, flow=flow,
-                                                   idle="diode")
-        if spec.fluid.chain_time <= 0.0 and spec.hydraulics.compliance <= 0.0:
-            return float(tr.times["pressure"][0])
-        dp = lagged_field_dp(spec, annulus, table, probe, flow, tr.t, tr.field_dp, tr.steady_currents)
-        return float(first_crossing(tr.t, (dp - dp[0]) / (tr.steady_field_dp - dp[0]), LEVELS[0]))
-    sub, resp = supply_step(design, table, {coil: c.supply_voltage})
-    return float(resp.times(step_field_dp(spec, annulus, sub, probe, flow, resp))[0])
+    return model.pressure_lag(design, table, spec, annulus, design.geometry.probes[0].name, coil)

@@ -22,40 +22,35 @@ from collections.abc import Mapping
 from ..design import Design
 from ..errors import MrvalveError
 from ..evaluation.figures import RIDE_QUANTITIES, ride_column, strut_column
+from ..evaluation.spec import EvalSpec
 from ..tables.table import Table
 from ..units import BAR, MM
 from .control import Skyhook, valve_lag
 from .quarter_car import DEFAULT_OUTPUT_RATE, quarter_car_for, ride_figures
-from .ridespec import RideCase, RideSpec, ride_spec
+from .ridespec import RideCase, RideSpec
 from .settings import Setting, named_setting, operating_currents
-from .spec import StrutSpec, SystemSpec, system_spec
+from .spec import StrutSpec, SystemSpec
 from .strut import Strut, strut_force_law, strut_valve_map
 from .valve_flow import ValveMap
 
-SYSTEM_SECTIONS = ("strut", "ride")  # a config with either has system figures
 LOCK = "lock"
 
 
-def has_system(raw: Mapping) -> bool:
-    """Whether a config has system figures (a ``strut:`` or ``ride:`` section)."""
-    return any(k in raw for k in SYSTEM_SECTIONS)
-
-
-def system_columns(design: Design, table: Table, output_rate: float = DEFAULT_OUTPUT_RATE) -> dict[str, float | None]:
-    """The strut's and the ride's figures of a design (see the module docstring); {} without the sections.
+def system_columns(design: Design, table: Table, evaluation: EvalSpec, system: SystemSpec | None,
+                   ride: RideSpec | None, output_rate: float = DEFAULT_OUTPUT_RATE) -> dict[str, float | None]:
+    """The strut's and the ride's figures of a design (see the module docstring); {} without a `system`
+    (a config with neither a ``strut:`` nor a ``ride:`` section: `spec.has_system`).
 
     The quarter car runs at the ride section's tolerance (`ride.tolerance`) and `output_rate` (Hz).
     """
-    if not has_system(design.raw):
+    if system is None:
         return {}
-    system = system_spec(design)
-    ride = ride_spec(design)
     names = (*(ride.settings if ride else ()), LOCK)
     settings = {n: named_setting(design, system.strut, n) for n in dict.fromkeys(names)}
-    vmap = strut_valve_map(design, table, system.strut, list(settings.values()))
+    vmap = strut_valve_map(design, table, system.strut, list(settings.values()), evaluation)
     out = strut_figures(system.strut, vmap, settings[LOCK])
     if ride is not None:
-        out.update(ride_columns(design, table, system, ride, vmap, settings, output_rate))
+        out.update(ride_columns(design, table, evaluation, system, ride, vmap, settings, output_rate))
     return out
 
 
@@ -68,10 +63,12 @@ def strut_figures(spec: StrutSpec, vmap: ValveMap, lock: Setting) -> dict[str, f
             strut_column("blocking_force", LOCK): force}
 
 
-def ride_columns(design: Design, table: Table, system: SystemSpec, ride: RideSpec, vmap: ValveMap,
-                 settings: Mapping[str, Setting], output_rate: float = DEFAULT_OUTPUT_RATE) -> dict[str, float | None]:
+def ride_columns(design: Design, table: Table, evaluation: EvalSpec, system: SystemSpec, ride: RideSpec,
+                 vmap: ValveMap, settings: Mapping[str, Setting],
+                 output_rate: float = DEFAULT_OUTPUT_RATE) -> dict[str, float | None]:
     """``ride.<road>.<case>.<quantity>`` of every road and case, on the shared valve map `vmap`."""
-    lag = valve_lag(design, table, system.strut.damping_coil) if any(c.gain is not None for c in ride.cases) else 0.0
+    skyhook = any(c.gain is not None for c in ride.cases)
+    lag = valve_lag(design, table, system.strut.damping_coil, evaluation) if skyhook else 0.0
     i_d, _ = operating_currents(design, system.strut)
     out: dict[str, float | None] = {}
     for road_case in ride.roads:

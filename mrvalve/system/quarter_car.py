@@ -35,11 +35,12 @@ from scipy.interpolate import CubicSpline
 
 from ..design import Design
 from ..errors import ConfigError, MrvalveError
+from ..evaluation.spec import EvalSpec
 from ..tables.table import Table
 from .control import Skyhook, skyhook_force, valve_lag
 from .integrate import Trajectory, integrate
 from .settings import named_setting, operating_currents
-from .spec import GRAVITY, VehicleSpec, system_spec
+from .spec import GRAVITY, SystemSpec, VehicleSpec
 from .strut import Strut, StrutLaw, strut_force_law, strut_valve_map
 
 DEFAULT_TOLERANCE = 1e-3  # per-step local error, relative to the state scales (module docstring)
@@ -440,17 +441,18 @@ def ride_with_error(law: StrutLaw, vehicle: VehicleSpec, road: RoadLike, control
     return fine, fine_figures, figure_errors(fine_figures, figures, fine_tol)
 
 
-def ride_for(design: Design, table: Table, road: RoadLike, setting: str = "soft_0", skyhook: float | None = None,
-             delay: float = 0.0, tolerance: float = DEFAULT_TOLERANCE,
-             output_rate: float = DEFAULT_OUTPUT_RATE) -> Ride:
-    """The config's quarter car over `road`: passive in `setting`, or skyhook of gain `skyhook` (N·s/m) on it."""
-    law, vehicle, control = ride_case(design, table, setting, skyhook, delay)
+def ride_for(design: Design, table: Table, system: SystemSpec, evaluation: EvalSpec, road: RoadLike,
+             setting: str = "soft_0", skyhook: float | None = None, delay: float = 0.0,
+             tolerance: float = DEFAULT_TOLERANCE, output_rate: float = DEFAULT_OUTPUT_RATE) -> Ride:
+    """The quarter car of `system` over `road`: passive in `setting`, or skyhook of gain `skyhook` (N·s/m) on it."""
+    law, vehicle, control = ride_case(design, table, system, evaluation, setting, skyhook, delay)
     return quarter_car_for(law, vehicle, road, control, tolerance=tolerance, output_rate=output_rate)
 
 
-def ride_case(design: Design, table: Table, setting: str = "soft_0", skyhook: float | None = None,
-              delay: float = 0.0) -> tuple[StrutLaw, VehicleSpec, Skyhook | None]:
-    """The config's strut law in `setting`, its vehicle, and skyhook of gain `skyhook` (N·s/m) on it (or None).
+def ride_case(design: Design, table: Table, system: SystemSpec, evaluation: EvalSpec, setting: str = "soft_0",
+              skyhook: float | None = None, delay: float = 0.0) -> tuple[StrutLaw, VehicleSpec, Skyhook | None]:
+    """The strut law of `system` in `setting`, its vehicle, and skyhook of gain `skyhook` (N·s/m) on it (or None);
+    the valve's ΔP from the `evaluation` spec.
 
     Skyhook drives the damping coils of both paths from the setting's damping currents up to the coil's
     supply current, through the control `delay` (s, first order) and the valve's own lag (`valve_lag`).
@@ -459,11 +461,10 @@ def ride_case(design: Design, table: Table, setting: str = "soft_0", skyhook: fl
         raise ConfigError("--skyhook", f"the gain must be >= 0 N·s/m, got {skyhook:g}")
     if not delay >= 0.0:
         raise ConfigError("--delay", f"must be >= 0 ms, got {delay * 1e3:g}")
-    system = system_spec(design)
     chosen = named_setting(design, system.strut, setting)
-    strut = Strut(system.strut, strut_valve_map(design, table, system.strut, [chosen]), chosen)
+    strut = Strut(system.strut, strut_valve_map(design, table, system.strut, [chosen], evaluation), chosen)
     control = None
     if skyhook is not None:
         i_d, _ = operating_currents(design, system.strut)
-        control = Skyhook(skyhook, chosen, delay, valve_lag(design, table, system.strut.damping_coil), i_d)
+        control = Skyhook(skyhook, chosen, delay, valve_lag(design, table, system.strut.damping_coil, evaluation), i_d)
     return strut_force_law(strut), system.vehicle, control

@@ -40,6 +40,7 @@ with a 60 mm microcellular polyurethane jounce bumper (30 kN/m at touch: 7 kN at
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -133,6 +134,15 @@ class StrutSpec:
 class SystemSpec:
     strut: StrutSpec
     vehicle: VehicleSpec
+    defaults: tuple[str, ...] = ()  # the sections the config leaves out (defaults stand in): of strut, vehicle
+
+
+SYSTEM_SECTIONS = ("strut", "ride")  # a config with either has system figures
+
+
+def has_system(raw: Mapping) -> bool:
+    """Whether a config (as written) has system figures: a ``strut:`` or ``ride:`` section."""
+    return any(k in raw for k in SYSTEM_SECTIONS)
 
 
 def system_spec(design: Design) -> SystemSpec:
@@ -144,7 +154,8 @@ def system_spec(design: Design) -> SystemSpec:
     root = Section(design.raw, "", Source(design.source))
     try:
         vehicle = _vehicle(root.mapping("vehicle", {}))
-        return SystemSpec(_strut(root.mapping("strut", {}), design, vehicle), vehicle)
+        return SystemSpec(_strut(root.mapping("strut", {}), design, vehicle), vehicle,
+                          tuple(name for name in ("strut", "vehicle") if not root.has(name)))
     except ConfigError as exc:
         raise located(exc, design.source) from None
 
@@ -164,11 +175,6 @@ def located(exc: ConfigError, source: str) -> ConfigError:
 
 MAX_TYRE_DEFLECTION = 0.1  # m: a tyre's sidewall (a 235/85 R16 has about 0.2 m) cannot deflect much more
 MAX_STATIC_PRESSURE = 350 * BAR  # Pa: the usual rating of hydraulic accumulators and seals
-
-
-def missing_sections(design: Design) -> list[str]:
-    """The system sections a config leaves out (defaults stand in): of ``strut``, ``vehicle``."""
-    return [name for name in ("strut", "vehicle") if name not in design.raw]
 
 
 def implausible(system: SystemSpec, source: str = "") -> list[str]:

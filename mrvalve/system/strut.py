@@ -32,9 +32,10 @@ import numpy as np
 
 from ..design import Design
 from ..errors import MrvalveError
+from ..evaluation.spec import EvalSpec
 from ..tables.table import Table
 from .settings import Setting
-from .spec import StrutSpec
+from .spec import StrutSpec, SystemSpec
 from .valve_flow import ValveMap, valve_map
 
 MAX_ITERATIONS = 200
@@ -42,11 +43,13 @@ RESIDUAL_RTOL = 1e-12  # of the largest flow term
 PRESSURE_ATOL = 1e-6  # Pa: a bracket this narrow is converged
 
 
-def strut_valve_map(design: Design, table: Table, strut: StrutSpec, settings: Sequence[Setting]) -> ValveMap:
-    """The valve map of the strut's valve for every blocking level the settings use (ΔP scale applied)."""
+def strut_valve_map(design: Design, table: Table, strut: StrutSpec, settings: Sequence[Setting],
+                    evaluation: EvalSpec) -> ValveMap:
+    """The valve map of the strut's valve for every blocking level the settings use (ΔP scale applied), ΔP from
+    the `evaluation` spec's pressure model."""
     levels = sorted({level for s in settings for level in s.blocking_levels})
     return valve_map(design, table, strut.damping_coil, strut.blocking_coil, levels, strut.max_flow,
-                     scale=strut.valve_dp_scale)
+                     scale=strut.valve_dp_scale, spec=evaluation)
 
 
 @dataclass(frozen=True)
@@ -364,25 +367,25 @@ def gas_force(spec: StrutSpec, volume: float, x, n: float = 1.0) -> np.ndarray:
     return spec.static_pressure * a * (volume / (volume - a * np.asarray(x, dtype=float))) ** n
 
 
-def characterise(design: Design, table: Table, spec: StrutSpec, settings: Sequence[Setting],
+def characterise(design: Design, table: Table, spec: StrutSpec, settings: Sequence[Setting], evaluation: EvalSpec,
                  velocities: Sequence[float] = (0.01, 0.05, 0.1, 0.2), amplitude: float = 0.04, cycles: int = 3,
                  step: float = 1e-4, vmap: ValveMap | None = None) -> StrutCharacterisation:
     """Triangular runs (thesis §6.4–6.5) of each setting at each velocity (m/s), ±`amplitude` (m)."""
-    vmap = strut_valve_map(design, table, spec, settings) if vmap is None else vmap
+    vmap = strut_valve_map(design, table, spec, settings, evaluation) if vmap is None else vmap
     runs = tuple(run_triangle(Strut(spec, vmap, s), v, amplitude, cycles, step) for s in settings for v in velocities)
     return StrutCharacterisation(runs, gas_curves(spec, amplitude), amplitude)
 
 
-def strut_characterisation(design: Design, table: Table, names: Sequence[str] | None = None,
+def strut_characterisation(design: Design, table: Table, system: SystemSpec, evaluation: EvalSpec,
+                           names: Sequence[str] | None = None,
                            velocities: Sequence[float] = (0.01, 0.05, 0.1, 0.2), amplitude: float = 0.04,
                            cycles: int = 3, step: float = 1e-4) -> StrutCharacterisation:
-    """`characterise` the config's strut in the named settings (default all 14 of Table 6.1); SI arguments."""
+    """`characterise` the strut of `system` in the named settings (default all 14 of Table 6.1); SI arguments."""
     from .settings import SETTING_NAMES, named_setting
-    from .spec import system_spec
 
-    spec = system_spec(design).strut
+    spec = system.strut
     settings = [named_setting(design, spec, n) for n in (SETTING_NAMES if names is None else names)]
-    return characterise(design, table, spec, settings, velocities, amplitude, cycles, step)
+    return characterise(design, table, spec, settings, evaluation, velocities, amplitude, cycles, step)
 
 
 def force_velocity(char: StrutCharacterisation, setting: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -24,7 +24,7 @@ import numpy as np
 from ..design import Design
 from ..errors import MrvalveError, MrvalveWarning
 from ..evaluation.gap import gap_annulus, pressure_drop_for
-from ..evaluation.spec import EvalSpec, eval_spec
+from ..evaluation.spec import EvalSpec
 from ..tables.table import Table
 
 MIN_FLOW = 1e-7  # m³/s, the first geometric flow of the grid
@@ -202,11 +202,10 @@ class ValveMap:
 
 
 def valve_map(design: Design, table: Table, damping_coil: str, blocking_coil: str, levels: Sequence[float],
-              max_flow: float, max_current: float | None = None, scale: float = 1.0, spec: EvalSpec | None = None,
+              max_flow: float, max_current: float | None = None, scale: float = 1.0, *, spec: EvalSpec,
               current_points: int = CURRENT_POINTS, flow_points: int = FLOW_POINTS) -> ValveMap:
     """Tabulate ΔP of the design's valve for damping currents 0 … `max_current` (A, default the coil's
     operating current) × blocking `levels` (A) × flows 0, MIN_FLOW … `max_flow` (m³/s), times `scale`."""
-    spec = eval_spec(design) if spec is None else spec
     names = [c.name for c in design.geometry.coils]
     kd, kb = names.index(damping_coil), names.index(blocking_coil)
     if max_current is None:

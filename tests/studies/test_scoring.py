@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from mrvalve.case import case_from_dict
 from mrvalve.evaluation.scoring import scored_axes, scored_spec
 from mrvalve.evaluation.spec import CoilState, Requirement, eval_spec
 from mrvalve.io.config import design_from_dict
@@ -44,11 +45,11 @@ def test_the_thesis_search_reads_only_the_score(study):
 
 
 def test_the_spec_keeps_what_the_requirements_name(study):
-    design = design_from_dict(design_config(study.raw, DESIGNS[0]), source="<test>")
-    (step, step_axes), (states, state_axes) = _scored_parts(design, scored_spec(eval_spec(design)))
+    case = case_from_dict(design_config(study.raw, DESIGNS[0]), source="<test>")
+    (step, step_axes), (states, state_axes) = _scored_parts(case, scored_spec(case.evaluation))
     assert step.steps == ("small",) and step.signals == ("current",) and not step.states
     assert [s.name for s in states.states] == ["all"] and not states.steps  # gap field and power, all coils on
-    whole = current_axes(design)
+    whole = current_axes(case.design)
     assert [len(a) for a in whole] == [4, 4]
     # the small coil from 0 A to its current with the large at 0 A; the one node of both on: 4 of 16 nodes
     assert [a.tolist() for a in step_axes] == [whole[0][1:].tolist(), [0.0]]
@@ -59,8 +60,8 @@ def test_one_coil_reads_its_state_on_its_steps_grid(tmp_path):
     study = load_study(CONFIG, 1, tmp_path)
     params = {"geometry.pole_length": 16.4, "geometry.window_depth": 5.7, "coils[0].turns": 77,
               "coils[0].wire.diameter_mm": 0.315}
-    design = design_from_dict(design_config(study.raw, params), source="<test>")
-    (part, axes), = _scored_parts(design, scored_spec(eval_spec(design)))  # one table: the axis holds the state
+    case = case_from_dict(design_config(study.raw, params), source="<test>")
+    (part, axes), = _scored_parts(case, scored_spec(case.evaluation))  # one table: the axis holds the state
     assert part.steps == ("small",) and [s.name for s in part.states] == ["small"]
     assert [len(a) for a in axes] == [4]
     raw = design_config(study.raw, params)

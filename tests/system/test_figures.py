@@ -9,6 +9,7 @@ import pytest
 import shipped
 import yaml
 
+from mrvalve.case import case_of
 from mrvalve.errors import ConfigError
 from mrvalve.evaluation.figures import RIDE_QUANTITIES, is_figure, parse_column
 from mrvalve.io.config import design_from_dict, load_design
@@ -98,7 +99,13 @@ def test_road_mistakes_only_the_constructor_finds_are_config_errors(design):
 # -- the figures ------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def columns(design, table):
-    return system_columns(_with_ride(design, SHORT_RIDE), table)
+    return _columns(_with_ride(design, SHORT_RIDE), table)
+
+
+def _columns(design, table):
+    """`system_columns` on the specs of the design's case."""
+    case = case_of(design)
+    return system_columns(design, table, case.evaluation, case.system, case.ride)
 
 
 def test_system_columns_of_the_shipped_strut(design, columns):
@@ -130,7 +137,7 @@ def test_the_valve_map_is_built_once_per_design(design, table, monkeypatch):
     monkeypatch.setattr(system_figures, "strut_valve_map", counting)
     ride = {"roads": [{"name": "a", "step_mm": 20, "duration_s": 1.5},
                       {"name": "b", "corrugation_mm": 5, "duration_s": 1.5}], "settings": ["soft_0", "hard_0"]}
-    out = system_columns(_with_ride(design, ride), table)
+    out = _columns(_with_ride(design, ride), table)
     assert len(calls) == 1
     assert {n.rsplit(".", 1)[0] for n in out if n.startswith("ride.")} == {
         "ride.a.soft_0", "ride.a.hard_0", "ride.b.soft_0", "ride.b.hard_0"}
@@ -138,11 +145,11 @@ def test_the_valve_map_is_built_once_per_design(design, table, monkeypatch):
 
 def test_no_strut_or_ride_section_no_system_figures(design, table):
     raw = {k: v for k, v in design.raw.items() if k not in ("strut", "vehicle")}
-    assert system_columns(design_from_dict(raw), table) == {}
+    assert _columns(design_from_dict(raw), table) == {}
 
 
 def test_only_the_strut_section_gives_the_strut_figures(design, table):
-    assert list(system_columns(design, table)) == ["strut.static_pressure", "strut.lock.blocking_dp",
+    assert list(_columns(design, table)) == ["strut.static_pressure", "strut.lock.blocking_dp",
                                                    "strut.lock.blocking_force"]
 
 

@@ -99,7 +99,8 @@ def test_the_shipped_off_state_is_eq_19_21(shipped_design, table):
     np.testing.assert_allclose(off.total, expected, rtol=EQ21_RTOL)
     # and the strut sees the same off-state through its valve map
     spec = system_spec(shipped_design).strut
-    vmap = strut_valve_map(shipped_design, table, spec, [named_setting(shipped_design, spec, "soft_0")])
+    vmap = strut_valve_map(shipped_design, table, spec, [named_setting(shipped_design, spec, "soft_0")],
+                           eval_spec(shipped_design))
     np.testing.assert_allclose(vmap.pressure(FLOWS, 0.0, 0.0), expected * spec.valve_dp_scale, rtol=MAP_RTOL)
 
 
@@ -163,7 +164,7 @@ def fv(shipped_design, table):
     for label, design in designs.items():
         spec = system_spec(design).strut
         settings = [named_setting(design, spec, n) for n in ("soft_0", "hard_0", "lock")]
-        char = characterise(design, table, spec, settings, (0.01, 0.1))
+        char = characterise(design, table, spec, settings, eval_spec(design), (0.01, 0.1))
         out[label] = {n: force_velocity(char, n) for n in ("soft_0", "hard_0", "lock")}
         out[label]["hard_0_leaks"] = [leak.x for r in char.runs if r.setting == "hard_0" for leak in r.leak]
         out[label]["friction"] = spec.friction

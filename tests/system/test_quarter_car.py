@@ -10,6 +10,7 @@ import pytest
 import shipped
 from ride_doubles import LinearStrut, _random, _Road, _sine
 
+from mrvalve.evaluation.spec import eval_spec
 from mrvalve.io.config import load_design
 from mrvalve.system.control import Skyhook, lag_factor, skyhook_force, valve_lag
 from mrvalve.system.quarter_car import DEFAULT_TOLERANCE, ride
@@ -49,7 +50,8 @@ def _strut(world, name, scale=1.0, friction=0.0):
     design, table, sys_ = world
     spec = dataclasses.replace(sys_.strut, valve_dp_scale=scale, friction=friction)
     settings = [named_setting(design, spec, n) for n in SETTING_NAMES]
-    return Strut(spec, strut_valve_map(design, table, spec, settings), named_setting(design, spec, name))
+    vmap = strut_valve_map(design, table, spec, settings, eval_spec(design))
+    return Strut(spec, vmap, named_setting(design, spec, name))
 
 
 def _wb(r):
@@ -124,7 +126,7 @@ def test_the_valve_lag_is_the_evaluators(world):
 
     design, table, _ = world
     expected = evaluate(design, table).step("small").times["pressure"][0]
-    assert valve_lag(design, table, "small") == pytest.approx(expected)
+    assert valve_lag(design, table, "small", eval_spec(design)) == pytest.approx(expected)
 
 
 @pytest.mark.slow  # the eddy-current evaluation of every step: about 20 s
@@ -137,9 +139,9 @@ def test_the_transient_valve_lag_is_the_eddy_current_evaluators(world):
     raw = {**design.raw, "response": {"model": "transient"}}
     transient = design_from_dict(raw, source=design.source)
     expected = evaluate(transient, table).step("small").times["pressure"][0]
-    lag = valve_lag(transient, table, "small")
+    lag = valve_lag(transient, table, "small", eval_spec(transient))
     assert lag == pytest.approx(expected, rel=1e-9)
-    assert lag > valve_lag(design, table, "small")  # the eddy currents slow the field
+    assert lag > valve_lag(design, table, "small", eval_spec(design))  # the eddy currents slow the field
 
 
 def test_skyhook_currents_stay_within_the_supply(world):
@@ -159,16 +161,17 @@ def test_the_ride_api_and_its_errors(world):
     from mrvalve.errors import ConfigError
     from mrvalve.system.quarter_car import ride_figures, ride_for
 
-    design, table, _ = world
+    design, table, sys_ = world
+    specs = (sys_, eval_spec(design))
     road = _random(2.0)
-    passive = ride_figures(ride_for(design, table, road, "medium_30"))
-    sky = ride_figures(ride_for(design, table, road, "soft_0", skyhook=3000.0, delay=0.01))
+    passive = ride_figures(ride_for(design, table, *specs, road, "medium_30"))
+    sky = ride_figures(ride_for(design, table, *specs, road, "soft_0", skyhook=3000.0, delay=0.01))
     for figures in (passive, sky):
         assert figures.wb_rms > 0 and 0 < figures.travel_rms < figures.travel_max and figures.tyre_load_rms > 0
     with pytest.raises(ConfigError, match="--setting.*soft_0"):
-        ride_for(design, table, road, "comfy")
+        ride_for(design, table, *specs, road, "comfy")
     with pytest.raises(ConfigError, match="--skyhook"):
-        ride_for(design, table, road, skyhook=-1.0)
+        ride_for(design, table, *specs, road, skyhook=-1.0)
 
 
 # -- the thesis' orderings (§7.2.2, §7.3) -------------------------------------------------------------------------
@@ -188,7 +191,7 @@ def test_skyhook_worsens_the_thesis_valve_and_delays_change_little(world, rough)
     design, table, sys_ = world
     strut = _strut(world, "soft_0")
     i_d, _ = operating_currents(design, strut.spec)
-    lag = valve_lag(design, table, strut.spec.damping_coil)
+    lag = valve_lag(design, table, strut.spec.damping_coil, eval_spec(design))
     passive = _wb(run(strut_force_law(strut), sys_.vehicle, rough))
     sky = [_wb(run(strut_force_law(strut), sys_.vehicle, rough, Skyhook(5000.0, strut.setting, d, lag, i_d)))
            for d in (0.0, 0.01, 0.02)]

@@ -13,6 +13,7 @@ import dataclasses
 import pytest
 import shipped
 
+from mrvalve.evaluation.spec import eval_spec
 from mrvalve.io.config import load_design
 from mrvalve.system.quarter_car import (
     CONVERGED_FIGURES,
@@ -23,6 +24,7 @@ from mrvalve.system.quarter_car import (
     ride_with_error,
 )
 from mrvalve.system.roads import iso8608_road
+from mrvalve.system.spec import system_spec
 from mrvalve.system.strut import Strut, StrutLaw, strut_valve_map
 from mrvalve.tables.store import load_table
 
@@ -38,10 +40,12 @@ def world():
 
 def _case(world, scale: float, gain: float | None):
     design, table = world
-    law, vehicle, control = ride_case(design, table, "soft_0", gain)
+    evaluation = eval_spec(design)
+    law, vehicle, control = ride_case(design, table, system_spec(design), evaluation, "soft_0", gain)
     if scale != 1.0:
         spec = dataclasses.replace(law.strut.spec, valve_dp_scale=scale)
-        law = StrutLaw(Strut(spec, strut_valve_map(design, table, spec, [law.strut.setting]), law.strut.setting))
+        vmap = strut_valve_map(design, table, spec, [law.strut.setting], evaluation)
+        law = StrutLaw(Strut(spec, vmap, law.strut.setting))
     return law, vehicle, control
 
 

@@ -19,6 +19,7 @@ import shipped
 from ride_doubles import LinearStrut, _random, _Road
 from scipy.optimize import brentq
 
+from mrvalve.evaluation.spec import eval_spec
 from mrvalve.io.config import load_design
 from mrvalve.system.quarter_car import STICK, quarter_car_for, ride, ride_figures
 from mrvalve.system.settings import named_setting
@@ -41,7 +42,7 @@ def _law(world, name: str, friction: float):
     design, table, sys_ = world
     spec = dataclasses.replace(sys_.strut, friction=friction)
     setting = named_setting(design, spec, name)
-    return strut_force_law(Strut(spec, strut_valve_map(design, table, spec, [setting]), setting))
+    return strut_force_law(Strut(spec, strut_valve_map(design, table, spec, [setting], eval_spec(design)), setting))
 
 
 def _ramp(speed: float, duration: float = 1.0) -> _Road:

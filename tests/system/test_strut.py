@@ -10,6 +10,7 @@ import pytest
 import shipped
 
 from mrvalve.errors import ConfigError
+from mrvalve.evaluation.spec import eval_spec
 from mrvalve.io.config import design_from_dict
 from mrvalve.system.settings import SETTING_NAMES, TABLE_6_1, explicit_setting, named_setting, operating_currents
 from mrvalve.system.spec import GRAVITY, system_spec
@@ -22,7 +23,7 @@ GAS_RTOL = 2e-4  # open valves (ΔP × 1e-3): force vs the ideal-gas curve of th
 def _strut(design, table, name, **changes):
     spec = dataclasses.replace(system_spec(design).strut, **changes)
     setting = named_setting(design, spec, name)
-    return Strut(spec, strut_valve_map(design, table, spec, [setting]), setting)
+    return Strut(spec, strut_valve_map(design, table, spec, [setting], eval_spec(design)), setting)
 
 
 def _with_index(strut, n):
@@ -143,7 +144,7 @@ def test_time_step_convergence(design, table):
 def test_characterisation_outputs(design, table):
     spec = system_spec(design).strut
     settings = [named_setting(design, spec, n) for n in ("soft_0", "soft_100", "lock")]
-    char = characterise(design, table, spec, settings, velocities=(0.05, 0.2), cycles=2, step=5e-4)
+    char = characterise(design, table, spec, settings, eval_spec(design), velocities=(0.05, 0.2), cycles=2, step=5e-4)
     v, comp, ext = force_velocity(char, "soft_100")
     assert list(v) == [0.05, 0.2]
     assert np.all(comp > spec.static_load) and np.all(ext < spec.static_load)

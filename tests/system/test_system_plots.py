@@ -8,6 +8,7 @@ import shipped
 from ride_doubles import LinearStrut
 
 from mrvalve.errors import MrvalveError
+from mrvalve.evaluation.spec import eval_spec
 from mrvalve.io.config import load_design
 from mrvalve.plots.system import _ride_panels, ride_comparison_plot, ride_plots, setting_group, strut_plots
 from mrvalve.system.quarter_car import ride, ride_figures, ride_for
@@ -25,9 +26,14 @@ def world():
     return load_design(MR4S4), load_table(shipped.WIDE_TABLE)
 
 
+def _specs(world):
+    """The strut-and-vehicle and the evaluation specs of the world's design."""
+    return system_spec(world[0]), eval_spec(world[0])
+
+
 @pytest.fixture(scope="module")
 def char(world):
-    return strut_characterisation(*world, names=("soft_0", "lock"), velocities=(0.05,),
+    return strut_characterisation(*world, *_specs(world), names=("soft_0", "lock"), velocities=(0.05,),
                                   cycles=1, step=5e-4)
 
 
@@ -38,8 +44,8 @@ def road():
 
 @pytest.fixture(scope="module")
 def rides(world, road):
-    return {"soft_0": ride_for(*world, road, "soft_0"),
-            "skyhook 3000": ride_for(*world, road, "soft_0", skyhook=3000.0)}
+    return {"soft_0": ride_for(*world, *_specs(world), road, "soft_0"),
+            "skyhook 3000": ride_for(*world, *_specs(world), road, "soft_0", skyhook=3000.0)}
 
 
 def _written(paths, names):

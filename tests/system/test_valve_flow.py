@@ -25,7 +25,8 @@ def setup():
     table = load_table(shipped.WIDE_TABLE)
     strut = system_spec(design).strut
     i_d, i_b = operating_currents(design, strut)
-    vmap = valve_map(design, table, strut.damping_coil, strut.blocking_coil, [0.0, i_b], strut.max_flow)
+    vmap = valve_map(design, table, strut.damping_coil, strut.blocking_coil, [0.0, i_b], strut.max_flow,
+                     spec=eval_spec(design))
     return design, table, strut, vmap, i_d, i_b
 
 
@@ -83,6 +84,7 @@ def test_the_yield_pressure_inverts_in_damping_current(setup):
 
 def test_the_dp_scale_scales_every_pressure(setup):
     design, table, strut, vmap, i_d, i_b = setup
-    tenth = valve_map(design, table, strut.damping_coil, strut.blocking_coil, [0.0, i_b], strut.max_flow, scale=0.1)
+    tenth = valve_map(design, table, strut.damping_coil, strut.blocking_coil, [0.0, i_b], strut.max_flow, scale=0.1,
+                      spec=eval_spec(design))
     q = np.geomspace(1e-6, 1e-3, 5)
     np.testing.assert_allclose(tenth.pressure(q, 0.4 * i_d, i_b), 0.1 * vmap.pressure(q, 0.4 * i_d, i_b), rtol=1e-12)

@@ -36,9 +36,9 @@ from typing import Any
 
 import numpy as np
 
+from ...case import case_from_dict
 from ...errors import ConfigError
 from ...evaluation.figures import requirement_margins
-from ...io.config import design_from_dict
 from ...io.files import folder_lock
 from ..parallel import check_count, check_jobs, parallel_map
 from ..point import PointResult, evaluate_point, tabulate_and_evaluate
@@ -351,6 +351,6 @@ def best_requirements(study: Study, best: PointResult) -> list[dict[str, Any]]:
     """The requirements table of a design (kind, key, description, value, bound, unit, margin, passed)."""
     if best.error is not None:
         return []
-    design = design_from_dict(best_config(study, best.params), source=study.source)
-    evaluation, _ = tabulate_and_evaluate(design, study.cache_dir)
+    case = case_from_dict(best_config(study, best.params), source=study.source)
+    evaluation, _ = tabulate_and_evaluate(case, study.cache_dir)
     return [r.row() for r in evaluation.requirements] + constraint_rows(best, study.spec.constraints)
