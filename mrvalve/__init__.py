@@ -8,6 +8,7 @@ The public API follows the data's one-way flow::
     solution = mrvalve.solve_design(design)                           # → FieldSolution
     table = mrvalve.build_table(design, mrvalve.point_solver(design)) # → Table over coil currents
     evaluation = mrvalve.evaluate(design, table)                      # → ΔP(Q), responses, requirements
+    case = mrvalve.load_case("configs/system/mr4s4.yaml")           # config → Design and every spec, once
 
 and on to `run_sweep`, `run_optimisation` and `reconcile`. Each name loads its
 module on first use, so ``import mrvalve`` (and the command line) stays fast.
@@ -23,6 +24,7 @@ from .version import __version__
 _WHERE = {  # public name → the module that defines it
     "MrvalveError": "errors", "ConfigError": "errors", "MrvalveWarning": "errors",
     "Design": "design", "with_currents": "design",
+    "Case": "case", "load_case": "case", "case_from_dict": "case",
     "load_design": "io.config", "design_from_dict": "io.config",
     "Geometry": "geometry.model",
     "Material": "materials", "load_library": "materials",
@@ -42,15 +44,16 @@ _WHERE = {  # public name → the module that defines it
 }
 
 __all__ = [
-    "__version__", "ConfigError", "Design", "EvalSpec", "Evaluation", "FieldSolution", "Geometry", "Material",
+    "__version__", "Case", "ConfigError", "Design", "EvalSpec", "Evaluation", "FieldSolution", "Geometry", "Material",
     "MrvalveError", "MrvalveWarning", "Reconciliation", "SwitchOff", "Table", "TransientResult", "build_table",
-    "cached_table", "current_axes", "design_from_dict", "eddy_current_model", "eval_spec", "evaluate",
-    "evaluation_summary", "load_design", "load_library", "load_sweep", "load_table", "point_solver",
+    "cached_table", "case_from_dict", "current_axes", "design_from_dict", "eddy_current_model", "eval_spec", "evaluate",
+    "evaluation_summary", "load_case", "load_design", "load_library", "load_sweep", "load_table", "point_solver",
     "read_measurements", "reconcile", "run_optimisation", "run_sweep", "save_table", "simulate_step",
     "solve_design", "with_currents",
 ]  # = __version__ and the keys of _WHERE (tests/test_architecture.py checks)
 
 if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names load lazily
+    from .case import Case, case_from_dict, load_case
     from .design import Design, with_currents
     from .errors import ConfigError, MrvalveError, MrvalveWarning
     from .evaluation.evaluate import Evaluation, evaluate

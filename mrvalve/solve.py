@@ -83,24 +83,9 @@ def _sized(design: Design) -> Iterator[None]:
     except ConfigError as exc:
         if exc.key not in SIZE_LIMITS or exc.where:
             raise
-        section, _, limit = exc.key.partition(".")
-        if isinstance(design.raw.get(section), dict) and limit in design.raw[section]:
-            raise _at(design, exc.key, exc.message) from None
-        largest = _largest_dimension(design.raw.get("geometry"))
-        if largest is None:
-            raise _at(design, exc.key, exc.message) from None
-        key, value = largest
-        raise _at(design, f"geometry.{key}", f"{value:g} mm, the geometry's largest dimension: {exc.message}") from None
+        from .io.config import oversize_key
 
-
-def _largest_dimension(geometry: object) -> tuple[str, float] | None:
-    """(key, mm) of the largest number among the geometry's own keys (a template's dimensions), if any."""
-    numbers = {k: float(v) for k, v in geometry.items() if isinstance(v, int | float) and not isinstance(v, bool)} \
-        if isinstance(geometry, dict) else {}
-    if not numbers:
-        return None
-    key = max(numbers, key=lambda k: abs(numbers[k]))
-    return key, numbers[key]
+        raise _at(design, *oversize_key(design, exc.key, exc.message)) from None
 
 
 def _at(design: Design, key: str, message: str) -> ConfigError:

@@ -53,6 +53,12 @@ from ..hydraulics.rheology import Viscosity, YieldStress
 from ..io.yamlsource import Section, Source, load_yaml
 from ..units import BAR, KAPM, LPS, MM, MS
 
+# key names of the sections this module parses that other modules write into a config (reconcile's effects):
+# each lives here only
+STEEL_CONDUCTIVITY_KEY = "steel_conductivity_MS_m"  # response.<key>: σ of every steel part, MS/m
+SATURATE_AT_KEY = "saturate_at"  # fluid.yield_stress.<key>: the saturated yield stress, Pa
+MINOR_LOSS_KEY = "minor_loss_k"  # hydraulics.<key>: the entry and exit loss coefficient
+
 REQUIREMENT_KINDS = {
     "off_state_dp": ("flow_lps", "max_bar"),
     "blocking_dp": ("min_bar",),
@@ -189,7 +195,7 @@ def _eval_spec(design: Design) -> EvalSpec:
 
 
 def _response(sec: Section) -> ResponseSpec:
-    sec.reject_unknown(("model", "steel_conductivity_MS_m", "reduced", "reduced_grid_mm"))
+    sec.reject_unknown(("model", STEEL_CONDUCTIVITY_KEY, "reduced", "reduced_grid_mm"))
     reduced = sec.child("reduced").data if sec.has("reduced") else False
     if not isinstance(reduced, bool):
         raise sec.error(f"must be true or false (got {reduced!r})", "reduced")
@@ -199,7 +205,7 @@ def _response(sec: Section) -> ResponseSpec:
     grid = _optional(sec, "reduced_grid_mm", "mm", 1e-3, positive=True)
     if grid is not None and not reduced:
         raise sec.error("applies with reduced: true only", "reduced_grid_mm")
-    return ResponseSpec(model=model, steel_conductivity=_optional(sec, "steel_conductivity_MS_m", "MS/m", 1e6),
+    return ResponseSpec(model=model, steel_conductivity=_optional(sec, STEEL_CONDUCTIVITY_KEY, "MS/m", 1e6),
                         reduced=reduced, reduced_grid=grid)
 
 
@@ -270,7 +276,7 @@ def _thinning(sec: Section, eta: float) -> Viscosity | None:
 
 
 def _yield_stress(sec: Section, material) -> YieldStress:
-    sec.reject_unknown(("model", "phi", "carrier", "points", "scale", "saturate_at"))
+    sec.reject_unknown(("model", "phi", "carrier", "points", "scale", SATURATE_AT_KEY))
     model = sec.string("model", "carlson", choices=("carlson", "table"))
     try:
         if model == "carlson":
@@ -293,8 +299,8 @@ def _yield_stress(sec: Section, material) -> YieldStress:
                 table_tau=tuple(t for _, t in pairs),
                 scale=sec.number("scale", 1.0, positive=True),
             )
-        if sec.has("saturate_at"):
-            ys = ys.scaled_to_saturate_at(sec.number("saturate_at", positive=True, unit="Pa"))
+        if sec.has(SATURATE_AT_KEY):
+            ys = ys.scaled_to_saturate_at(sec.number(SATURATE_AT_KEY, positive=True, unit="Pa"))
     except ValueError as exc:
         field = str(exc).split(":", 1)[0]
         key = {"table_h": "points", "table_tau": "points"}.get(field, field)
@@ -324,7 +330,7 @@ def _flows(sec: Section, key: str, default: dict) -> np.ndarray:
 
 
 def _hydraulics(sec: Section) -> HydraulicsSpec:
-    sec.reject_unknown(("model", "c", "C", "extra_length", "minor_loss_k", "flow_lps", "blocking_flow_lps",
+    sec.reject_unknown(("model", "c", "C", "extra_length", MINOR_LOSS_KEY, "flow_lps", "blocking_flow_lps",
                         "response_flow_lps", "field_loss_flow_lps", "field_loss_form", "field_loss_exponent",
                         "offset_bar", "compliance_ml_per_bar"))
     model = sec.string("model", "bingham", choices=("bingham", "grobler", "shear_thinning"))
@@ -346,7 +352,7 @@ def _hydraulics(sec: Section) -> HydraulicsSpec:
         c=c,
         c_scale=sec.number("C", 1.0, positive=True),
         extra_length=sec.number("extra_length", 0.0, nonnegative=True, unit="mm") * MM,
-        minor_loss_k=sec.number("minor_loss_k", 0.0, nonnegative=True),
+        minor_loss_k=sec.number(MINOR_LOSS_KEY, 0.0, nonnegative=True),
         flows=_flows(sec, "flow_lps", {"min": 0.0, "max": 0.5, "steps": 26}),
         blocking_flow=sec.number("blocking_flow_lps", 0.005, positive=True, unit="L/s") * LPS,
         response_flow=sec.number("response_flow_lps", 0.2, positive=True, unit="L/s") * LPS,

@@ -557,3 +557,27 @@ def _probes(root: Section, box_: tuple[float, float, float]) -> list[Probe]:
                 raise sec.error(f"lies outside the box (z {box_[1] / MM:g} … {box_[2] / MM:g} mm)", "z")
         probes.append(Probe(name, r0 * MM, z0 * MM, r1 * MM, z1 * MM))
     return probes
+
+
+def oversize_key(design: Design, key: str, message: str) -> tuple[str, str]:
+    """(key, message) of a mesh or grid refused for its size at the size limit `key` (e.g. solver.max_cells):
+    the limit itself when the config sets it, else the geometry's largest dimension (a slip such as 2701 mm
+    for 2.701 is the usual cause), else `key` still."""
+    section, _, limit = key.partition(".")
+    if isinstance(design.raw.get(section), dict) and limit in design.raw[section]:
+        return key, message
+    largest = _largest_dimension(design.raw.get("geometry"))
+    if largest is None:
+        return key, message
+    name, value = largest
+    return f"geometry.{name}", f"{value:g} mm, the geometry's largest dimension: {message}"
+
+
+def _largest_dimension(geometry: object) -> tuple[str, float] | None:
+    """(key, mm) of the largest number among the geometry's own keys (a template's dimensions), if any."""
+    numbers = {k: float(v) for k, v in geometry.items() if isinstance(v, int | float) and not isinstance(v, bool)} \
+        if isinstance(geometry, dict) else {}
+    if not numbers:
+        return None
+    key = max(numbers, key=lambda k: abs(numbers[k]))
+    return key, numbers[key]
