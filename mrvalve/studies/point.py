@@ -123,7 +123,8 @@ def evaluate_point(raw: dict, params: dict[str, Any], cache_dir: str | Path | No
     try:
         with single_threaded():
             evaluation = _evaluation(case, spec, parts, [table for table, _ in tables], cache_dir)
-            system = {} if scored else system_columns(design, tables[0][0], case.evaluation, case.system, case.ride)
+            system = {} if scored else system_columns(design, tables[0][0], case.evaluation, case.system, case.ride,
+                                                            annulus=case.annulus)
             figures = {**figure_columns(evaluation), **system}
     except MrvalveError as exc:
         return PointResult(params=params, error=str(exc), magnetics_hash=design.magnetics_hash,

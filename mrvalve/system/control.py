@@ -18,6 +18,7 @@ from ..design import Design
 from ..evaluation.gap import gap_annulus
 from ..evaluation.spec import EvalSpec
 from ..evaluation.stepmodel import StepModel, step_model
+from ..hydraulics.annulus import Annulus
 from ..tables.table import Table
 from .settings import Setting
 
@@ -43,12 +44,13 @@ def lag_factor(dt: float, tau: float) -> float:
     return 1.0 if tau <= 0.0 else -math.expm1(-dt / tau)
 
 
-def valve_lag(design: Design, table: Table, coil: str, spec: EvalSpec, model: StepModel | None = None) -> float:
+def valve_lag(design: Design, table: Table, coil: str, spec: EvalSpec, model: StepModel | None = None,
+              annulus: Annulus | None = None) -> float:
     """s: 63 % time of the field-induced ΔP after a supply step on `coil` alone, as `mrvalve evaluate` reports it.
 
     `model` (default: the spec's ``response``) says how: lumped integrates the table's λ(i), transient runs
-    the eddy-current solver.
+    the eddy-current solver. `annulus` (m) defaults to the spec's gap.
     """
     model = step_model(spec.response) if model is None else model
-    annulus = gap_annulus(design, spec.hydraulics.extra_length)
+    annulus = gap_annulus(design, spec.hydraulics.extra_length) if annulus is None else annulus
     return model.pressure_lag(design, table, spec, annulus, design.geometry.probes[0].name, coil)

@@ -22,7 +22,9 @@ from collections.abc import Mapping
 from ..design import Design
 from ..errors import MrvalveError
 from ..evaluation.figures import RIDE_QUANTITIES, ride_column, strut_column
+from ..evaluation.gap import gap_annulus
 from ..evaluation.spec import EvalSpec
+from ..hydraulics.annulus import Annulus
 from ..tables.table import Table
 from ..units import BAR, MM
 from .control import Skyhook, valve_lag
@@ -37,20 +39,23 @@ LOCK = "lock"
 
 
 def system_columns(design: Design, table: Table, evaluation: EvalSpec, system: SystemSpec | None,
-                   ride: RideSpec | None, output_rate: float = DEFAULT_OUTPUT_RATE) -> dict[str, float | None]:
+                   ride: RideSpec | None, output_rate: float = DEFAULT_OUTPUT_RATE,
+                   annulus: Annulus | None = None) -> dict[str, float | None]:
     """The strut's and the ride's figures of a design (see the module docstring); {} without a `system`
     (a config with neither a ``strut:`` nor a ``ride:`` section: `spec.has_system`).
 
-    The quarter car runs at the ride section's tolerance (`ride.tolerance`) and `output_rate` (Hz).
+    The quarter car runs at the ride section's tolerance (`ride.tolerance`) and `output_rate` (Hz); the valve's
+    ΔP is the `evaluation` spec's in the gap `annulus` (m, default the spec's).
     """
     if system is None:
         return {}
+    annulus = gap_annulus(design, evaluation.hydraulics.extra_length) if annulus is None else annulus
     names = (*(ride.settings if ride else ()), LOCK)
     settings = {n: named_setting(design, system.strut, n) for n in dict.fromkeys(names)}
-    vmap = strut_valve_map(design, table, system.strut, list(settings.values()), evaluation)
+    vmap = strut_valve_map(design, table, system.strut, list(settings.values()), evaluation, annulus)
     out = strut_figures(system.strut, vmap, settings[LOCK])
     if ride is not None:
-        out.update(ride_columns(design, table, evaluation, system, ride, vmap, settings, output_rate))
+        out.update(ride_columns(design, table, evaluation, system, ride, vmap, settings, output_rate, annulus))
     return out
 
 
@@ -64,11 +69,11 @@ def strut_figures(spec: StrutSpec, vmap: ValveMap, lock: Setting) -> dict[str, f
 
 
 def ride_columns(design: Design, table: Table, evaluation: EvalSpec, system: SystemSpec, ride: RideSpec,
-                 vmap: ValveMap, settings: Mapping[str, Setting],
-                 output_rate: float = DEFAULT_OUTPUT_RATE) -> dict[str, float | None]:
+                 vmap: ValveMap, settings: Mapping[str, Setting], output_rate: float = DEFAULT_OUTPUT_RATE,
+                 annulus: Annulus | None = None) -> dict[str, float | None]:
     """``ride.<road>.<case>.<quantity>`` of every road and case, on the shared valve map `vmap`."""
     skyhook = any(c.gain is not None for c in ride.cases)
-    lag = valve_lag(design, table, system.strut.damping_coil, evaluation) if skyhook else 0.0
+    lag = valve_lag(design, table, system.strut.damping_coil, evaluation, annulus=annulus) if skyhook else 0.0
     i_d, _ = operating_currents(design, system.strut)
     out: dict[str, float | None] = {}
     for road_case in ride.roads:

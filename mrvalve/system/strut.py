@@ -33,6 +33,7 @@ import numpy as np
 from ..design import Design
 from ..errors import MrvalveError
 from ..evaluation.spec import EvalSpec
+from ..hydraulics.annulus import Annulus
 from ..tables.table import Table
 from .settings import Setting
 from .spec import StrutSpec, SystemSpec
@@ -44,12 +45,13 @@ PRESSURE_ATOL = 1e-6  # Pa: a bracket this narrow is converged
 
 
 def strut_valve_map(design: Design, table: Table, strut: StrutSpec, settings: Sequence[Setting],
-                    evaluation: EvalSpec) -> ValveMap:
+                    evaluation: EvalSpec, annulus: Annulus | None = None) -> ValveMap:
     """The valve map of the strut's valve for every blocking level the settings use (ΔP scale applied), ΔP from
-    the `evaluation` spec's pressure model."""
+    the `evaluation` spec's pressure model in the gap `annulus` (m, default the spec's)."""
     levels = sorted({level for s in settings for level in s.blocking_levels})
     return valve_map(design, table, strut.damping_coil, strut.blocking_coil, levels, strut.max_flow,
-                     scale=strut.valve_dp_scale, spec=evaluation)
+                     scale=strut.valve_dp_scale, spec=evaluation,
+                     annulus=annulus)
 
 
 @dataclass(frozen=True)

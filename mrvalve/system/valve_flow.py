@@ -25,6 +25,7 @@ from ..design import Design
 from ..errors import MrvalveError, MrvalveWarning
 from ..evaluation.gap import gap_annulus, pressure_drop_for
 from ..evaluation.spec import EvalSpec
+from ..hydraulics.annulus import Annulus
 from ..tables.table import Table
 
 MIN_FLOW = 1e-7  # m³/s, the first geometric flow of the grid
@@ -203,16 +204,18 @@ class ValveMap:
 
 def valve_map(design: Design, table: Table, damping_coil: str, blocking_coil: str, levels: Sequence[float],
               max_flow: float, max_current: float | None = None, scale: float = 1.0, *, spec: EvalSpec,
-              current_points: int = CURRENT_POINTS, flow_points: int = FLOW_POINTS) -> ValveMap:
+              annulus: Annulus | None = None, current_points: int = CURRENT_POINTS,
+              flow_points: int = FLOW_POINTS) -> ValveMap:
     """Tabulate ΔP of the design's valve for damping currents 0 … `max_current` (A, default the coil's
-    operating current) × blocking `levels` (A) × flows 0, MIN_FLOW … `max_flow` (m³/s), times `scale`."""
+    operating current) × blocking `levels` (A) × flows 0, MIN_FLOW … `max_flow` (m³/s), times `scale`; ΔP
+    by the `spec`'s pressure model in the gap `annulus` (m, default the spec's)."""
     names = [c.name for c in design.geometry.coils]
     kd, kb = names.index(damping_coil), names.index(blocking_coil)
     if max_current is None:
         max_current = design.geometry.coils[kd].operating_current or float(table.axes[kd][-1])
     if max_flow <= MIN_FLOW:
         raise MrvalveError(f"the largest flow {max_flow:g} m³/s must exceed {MIN_FLOW:g} m³/s")
-    annulus = gap_annulus(design, spec.hydraulics.extra_length)
+    annulus = gap_annulus(design, spec.hydraulics.extra_length) if annulus is None else annulus
     probe = design.geometry.probes[0].name
     flows = np.concatenate([[0.0], np.geomspace(MIN_FLOW, max_flow, flow_points)])
     currents = max_current * np.linspace(0.0, 1.0, current_points) ** CURRENT_POWER
