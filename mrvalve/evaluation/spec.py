@@ -126,8 +126,13 @@ class Requirement:
     params: dict
 
 
+RESPONSE_MODELS = ("lumped", "transient")  # response.model; `stepmodel.step_model` turns a spec into its model
+
+
 @dataclass(frozen=True)
 class ResponseSpec:
+    """The validated ``response`` section; compute code takes its `stepmodel.step_model`, not the name."""
+
     model: str = "lumped"  # lumped | transient
     steel_conductivity: float | None = None  # S/m for every steel region (transient), None: the library's
     reduced: bool = False  # transient: one-coil steps through the fitted eddy-current network (eddy_reduced.py)
@@ -199,7 +204,7 @@ def _response(sec: Section) -> ResponseSpec:
     reduced = sec.child("reduced").data if sec.has("reduced") else False
     if not isinstance(reduced, bool):
         raise sec.error(f"must be true or false (got {reduced!r})", "reduced")
-    model = sec.string("model", "lumped", choices=("lumped", "transient"))
+    model = sec.string("model", "lumped", choices=RESPONSE_MODELS)
     if reduced and model != "transient":
         raise sec.error("applies to model: transient only", "reduced")
     grid = _optional(sec, "reduced_grid_mm", "mm", 1e-3, positive=True)

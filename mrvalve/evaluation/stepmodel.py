@@ -25,7 +25,7 @@ from ..tables.table import Table
 from .eddy_reduced import FitStore
 from .gap import idle_sliced, lagged_field_dp, step_field_dp, supply_step
 from .response import StepResponse, along, time_constant
-from .spec import EvalSpec, ResponseSpec
+from .spec import RESPONSE_MODELS, EvalSpec, ResponseSpec
 from .stepstore import StepStore
 from .transient import (
     ReducedSupplyStep,
@@ -35,7 +35,6 @@ from .transient import (
     transient_step_response,
 )
 
-RESPONSE_MODELS = ("lumped", "transient")  # the config's and the command line's names of the step models
 TRANSIENT_DURATION = 2.0  # s, long enough for the large coil's eddy-current tail
 
 
