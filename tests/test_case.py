@@ -64,7 +64,7 @@ def test_a_mistake_names_the_file_line_and_key(tmp_path):
 def test_one_step_model_per_response_section(response, kind):
     model = step_model(response)
     assert type(model) is kind
-    assert model.name == response.model
+    assert model.name == response.model and model.label
     assert model.eddy_currents == (response.model == "transient")
     assert model.steady_only == (response.model == "transient")
 

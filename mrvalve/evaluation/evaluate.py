@@ -2,7 +2,7 @@
 
 Everything is read from the valve's `Table` (no field solve here): the gap
 |H| profile at each coil state feeds the pressure-drop model, and the coils'
-coupled, saturating flux linkages feed the step response.
+coupled, saturating flux linkages feed the step response (the configured step model, `stepmodel`).
 """
 
 from __future__ import annotations

@@ -52,12 +52,11 @@ class CoilStep:
     times: dict[str, tuple[float, float]]  # signal → (t63, t95), s
 
 
-
-
 class StepModel(Protocol):
     """A step-response model: the supply steps of an evaluation and the valve's switching lag."""
 
     name: ClassVar[str]  # the config's response.model: lumped | transient
+    label: ClassVar[str]  # what a report calls it
     eddy_currents: ClassVar[bool]  # True when it runs the eddy-current solver (needs steel conductivities)
     steady_only: ClassVar[bool]  # True when a step reads the lookup table only at its steady currents
 
@@ -77,6 +76,7 @@ class LumpedSteps:
     """The coils' λ(i) from the table, integrated: no eddy currents. `store` keeps the steps for reuse."""
 
     name: ClassVar[str] = "lumped"
+    label: ClassVar[str] = "lumped λ(i) from the table"
     eddy_currents: ClassVar[bool] = False
     steady_only: ClassVar[bool] = False
 
@@ -98,6 +98,7 @@ class TransientSteps:
     """Every supply step through the eddy-current solver (`store` is not used)."""
 
     name: ClassVar[str] = "transient"
+    label: ClassVar[str] = "eddy-current solver"
     eddy_currents: ClassVar[bool] = True
     steady_only: ClassVar[bool] = True
 
@@ -123,6 +124,8 @@ class TransientSteps:
 class ReducedSteps(TransientSteps):
     """One-coil steps through the fitted eddy-current network, the others through the solver; the
     switching lag through the solver (as `TransientSteps`)."""
+
+    label: ClassVar[str] = "fitted eddy-current network (one coil), solver (several)"
 
     def steps(self, design: Design, table: Table, spec: EvalSpec, annulus: Annulus, probe: str,
               store: StepStore | None = None) -> tuple[CoilStep, ...]:
