@@ -53,6 +53,12 @@ from ..hydraulics.rheology import Viscosity, YieldStress
 from ..io.yamlsource import Section, Source, load_yaml
 from ..units import BAR, KAPM, LPS, MM, MS
 
+# key names of the sections this module parses that other modules write into a config (reconcile's effects):
+# each lives here only
+STEEL_CONDUCTIVITY_KEY = "steel_conductivity_MS_m"  # response.<key>: σ of every steel part, MS/m
+SATURATE_AT_KEY = "saturate_at"  # fluid.yield_stress.<key>: the saturated yield stress, Pa
+MINOR_LOSS_KEY = "minor_loss_k"  # hydraulics.<key>: the entry and exit loss coefficient
+
 REQUIREMENT_KINDS = {
     "off_state_dp": ("flow_lps", "max_bar"),
     "blocking_dp": ("min_bar",),
@@ -120,8 +126,13 @@ class Requirement:
     params: dict
 
 
+RESPONSE_MODELS = ("lumped", "transient")  # response.model; `stepmodel.step_model` turns a spec into its model
+
+
 @dataclass(frozen=True)
 class ResponseSpec:
+    """The validated ``response`` section; compute code takes its `stepmodel.step_model`, not the name."""
+
     model: str = "lumped"  # lumped | transient
     steel_conductivity: float | None = None  # S/m for every steel region (transient), None: the library's
     reduced: bool = False  # transient: one-coil steps through the fitted eddy-current network (eddy_reduced.py)
@@ -143,6 +154,14 @@ def eval_spec(design: Design) -> EvalSpec:
     """Validate the evaluator's sections of a design's config; an error names the file:line of its key."""
     try:
         return _eval_spec(design)
+    except ConfigError as exc:
+        raise _at_line(exc, design) from None
+
+
+def response_spec(design: Design) -> ResponseSpec:
+    """Validate the ``response`` section alone (what the eddy-current solver needs); errors as `eval_spec`'s."""
+    try:
+        return _response(Section(design.raw, "", Source(design.source)).mapping("response", {}))
     except ConfigError as exc:
         raise _at_line(exc, design) from None
 
@@ -181,17 +200,17 @@ def _eval_spec(design: Design) -> EvalSpec:
 
 
 def _response(sec: Section) -> ResponseSpec:
-    sec.reject_unknown(("model", "steel_conductivity_MS_m", "reduced", "reduced_grid_mm"))
+    sec.reject_unknown(("model", STEEL_CONDUCTIVITY_KEY, "reduced", "reduced_grid_mm"))
     reduced = sec.child("reduced").data if sec.has("reduced") else False
     if not isinstance(reduced, bool):
         raise sec.error(f"must be true or false (got {reduced!r})", "reduced")
-    model = sec.string("model", "lumped", choices=("lumped", "transient"))
+    model = sec.string("model", "lumped", choices=RESPONSE_MODELS)
     if reduced and model != "transient":
         raise sec.error("applies to model: transient only", "reduced")
     grid = _optional(sec, "reduced_grid_mm", "mm", 1e-3, positive=True)
     if grid is not None and not reduced:
         raise sec.error("applies with reduced: true only", "reduced_grid_mm")
-    return ResponseSpec(model=model, steel_conductivity=_optional(sec, "steel_conductivity_MS_m", "MS/m", 1e6),
+    return ResponseSpec(model=model, steel_conductivity=_optional(sec, STEEL_CONDUCTIVITY_KEY, "MS/m", 1e6),
                         reduced=reduced, reduced_grid=grid)
 
 
@@ -262,7 +281,7 @@ def _thinning(sec: Section, eta: float) -> Viscosity | None:
 
 
 def _yield_stress(sec: Section, material) -> YieldStress:
-    sec.reject_unknown(("model", "phi", "carrier", "points", "scale", "saturate_at"))
+    sec.reject_unknown(("model", "phi", "carrier", "points", "scale", SATURATE_AT_KEY))
     model = sec.string("model", "carlson", choices=("carlson", "table"))
     try:
         if model == "carlson":
@@ -285,8 +304,8 @@ def _yield_stress(sec: Section, material) -> YieldStress:
                 table_tau=tuple(t for _, t in pairs),
                 scale=sec.number("scale", 1.0, positive=True),
             )
-        if sec.has("saturate_at"):
-            ys = ys.scaled_to_saturate_at(sec.number("saturate_at", positive=True, unit="Pa"))
+        if sec.has(SATURATE_AT_KEY):
+            ys = ys.scaled_to_saturate_at(sec.number(SATURATE_AT_KEY, positive=True, unit="Pa"))
     except ValueError as exc:
         field = str(exc).split(":", 1)[0]
         key = {"table_h": "points", "table_tau": "points"}.get(field, field)
@@ -316,7 +335,7 @@ def _flows(sec: Section, key: str, default: dict) -> np.ndarray:
 
 
 def _hydraulics(sec: Section) -> HydraulicsSpec:
-    sec.reject_unknown(("model", "c", "C", "extra_length", "minor_loss_k", "flow_lps", "blocking_flow_lps",
+    sec.reject_unknown(("model", "c", "C", "extra_length", MINOR_LOSS_KEY, "flow_lps", "blocking_flow_lps",
                         "response_flow_lps", "field_loss_flow_lps", "field_loss_form", "field_loss_exponent",
                         "offset_bar", "compliance_ml_per_bar"))
     model = sec.string("model", "bingham", choices=("bingham", "grobler", "shear_thinning"))
@@ -338,7 +357,7 @@ def _hydraulics(sec: Section) -> HydraulicsSpec:
         c=c,
         c_scale=sec.number("C", 1.0, positive=True),
         extra_length=sec.number("extra_length", 0.0, nonnegative=True, unit="mm") * MM,
-        minor_loss_k=sec.number("minor_loss_k", 0.0, nonnegative=True),
+        minor_loss_k=sec.number(MINOR_LOSS_KEY, 0.0, nonnegative=True),
         flows=_flows(sec, "flow_lps", {"min": 0.0, "max": 0.5, "steps": 26}),
         blocking_flow=sec.number("blocking_flow_lps", 0.005, positive=True, unit="L/s") * LPS,
         response_flow=sec.number("response_flow_lps", 0.2, positive=True, unit="L/s") * LPS,
