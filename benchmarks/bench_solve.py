@@ -22,10 +22,10 @@ from pathlib import Path
 import numpy as np
 
 from mrvalve import load_design, with_currents
+from mrvalve.base.threads import one_thread
 from mrvalve.magnetics.estimate import nested_solutions
 from mrvalve.magnetics.fd import prepare
 from mrvalve.magnetics.fe import prepare_fe
-from mrvalve.threads import one_thread
 
 ROOT = Path(__file__).resolve().parents[1]
 VALVES = [ROOT / "configs" / "dual_coil_051.yaml", ROOT / "configs" / "original_single_coil.yaml",

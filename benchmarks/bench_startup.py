@@ -27,7 +27,7 @@ COMMANDS = {
     "mrvalve --help": [sys.executable, "-m", "mrvalve", "--help"],
     "mrvalve solve dual_coil_051.yaml --json": [sys.executable, "-m", "mrvalve", "solve", str(CONFIG), "--json"],
     "imports of the solve command only": [sys.executable, "-c",
-                                          "import mrvalve.cli, mrvalve.io.config, mrvalve.solve, "
+                                          "import mrvalve.cli, mrvalve.design.parser, mrvalve.design.solve, "
                                           "mrvalve.magnetics.report"],
     "python -c pass (the interpreter alone)": [sys.executable, "-c", "pass"],
 }

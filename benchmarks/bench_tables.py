@@ -12,7 +12,7 @@ import sys
 import time
 
 from mrvalve import build_table, load_design
-from mrvalve.solve import point_solver
+from mrvalve.design.solve import point_solver
 
 
 def main(config: str = "configs/dual_coil_051.yaml") -> None:

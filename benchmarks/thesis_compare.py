@@ -34,10 +34,10 @@ from pathlib import Path
 import numpy as np
 
 from mrvalve import build_table, evaluate, load_design, point_solver
+from mrvalve.base.threads import one_thread
 from mrvalve.evaluation.gap import gap_annulus, model_options
 from mrvalve.evaluation.spec import eval_spec
 from mrvalve.hydraulics.annulus import pressure_drop
-from mrvalve.threads import one_thread
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"

@@ -18,18 +18,18 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from .exports import lazy_exports
-from .version import __version__
+from .base.exports import lazy_exports
+from .base.version import __version__
 
 _WHERE = {  # public name → the module that defines it
-    "MrvalveError": "errors", "ConfigError": "errors", "MrvalveWarning": "errors",
-    "Design": "design", "with_currents": "design",
+    "MrvalveError": "base.errors", "ConfigError": "base.errors", "MrvalveWarning": "base.errors",
+    "Design": "design.model", "with_currents": "design.model",
     "Case": "case", "load_case": "case", "case_from_dict": "case",
-    "load_design": "io.config", "design_from_dict": "io.config",
+    "load_design": "design.parser", "design_from_dict": "design.parser",
     "Geometry": "geometry.model",
-    "Material": "materials", "load_library": "materials",
+    "Material": "materials.library", "load_library": "materials.library",
     "FieldSolution": "magnetics.solution",
-    "solve_design": "solve", "point_solver": "solve",
+    "solve_design": "design.solve", "point_solver": "design.solve",
     "Table": "tables.table", "build_table": "tables.build", "current_axes": "tables.grid",
     "load_table": "tables.store", "save_table": "tables.store", "cached_table": "tables.store",
     "EvalSpec": "evaluation.spec", "eval_spec": "evaluation.spec",
@@ -55,21 +55,21 @@ __all__ = [
 __getattr__, __dir__ = lazy_exports(__name__, _WHERE)
 
 if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names load lazily
+    from .base.errors import ConfigError, MrvalveError, MrvalveWarning
     from .case import Case, case_from_dict, load_case
-    from .design import Design, with_currents
-    from .errors import ConfigError, MrvalveError, MrvalveWarning
+    from .design.model import Design, with_currents
+    from .design.parser import design_from_dict, load_design
+    from .design.solve import point_solver, solve_design
     from .evaluation.evaluate import Evaluation, evaluate
     from .evaluation.report import evaluation_summary
     from .evaluation.spec import EvalSpec, eval_spec
     from .evaluation.transient import eddy_current_model, simulate_step
     from .geometry.model import Geometry
-    from .io.config import design_from_dict, load_design
     from .magnetics.solution import FieldSolution
     from .magnetics.transient import SwitchOff, TransientResult
-    from .materials import Material, load_library
+    from .materials.library import Material, load_library
     from .reconcile.fit import Reconciliation, run_reconcile
     from .reconcile.measured import read_measurements
-    from .solve import point_solver, solve_design
     from .studies.optimise import run_optimisation
     from .studies.sweep import run_sweep
     from .studies.sweepspec import load_sweep

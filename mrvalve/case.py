@@ -1,7 +1,7 @@
 """A config parsed once, at the edge, into typed specs: the `Case` every command and study point computes on.
 
 `load_case(path)` (a config file) and `case_from_dict(raw, source)` (a config dict, e.g. a sweep point's)
-validate the design (`io.config`), the table's current grid (`tables.grid`), the evaluator's sections
+validate the design (`design.parser`), the table's current grid (`tables.grid`), the evaluator's sections
 (`evaluation.spec`) and, when asked or when the config has a ``strut:`` or ``ride:`` section, the strut,
 vehicle and ride (`system.spec`, `system.ridespec`). `case_of(design)` does the same for a validated design.
 Each mistake is the spec parser's `ConfigError`, naming the file, line and key.
@@ -16,12 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .design import Design
+from .design.model import Design
+from .design.parser import design_from_dict, load_design
 from .evaluation.gap import gap_annulus
 from .evaluation.spec import EvalSpec, eval_spec
 from .evaluation.stepmodel import StepModel, named_step_model
 from .hydraulics.annulus import Annulus
-from .io.config import design_from_dict, load_design
 from .system.ridespec import RideSpec, ride_spec
 from .system.spec import SystemSpec, has_system, system_spec
 from .tables.grid import current_axes

@@ -19,11 +19,11 @@ from typing import Annotated, Any
 import typer
 from typer.core import TyperCommand
 
+from .base.errors import MrvalveError, MrvalveWarning
+from .base.version import __version__
 from .console import progress as _progress
 from .console import status as _status
-from .errors import MrvalveError, MrvalveWarning
 from .io.outputs import figure_path, writable_file, writable_folder, write_or_rescue
-from .version import __version__
 
 _HELP = ("Design tools for the magnetics of magneto-rheological valves: solve a valve, tabulate it over its coil "
          "currents, evaluate pressure drop and response, sweep, optimise, reconcile with rig data.")
@@ -49,7 +49,7 @@ _STRICT = typer.Option("--strict", help="end in exit code 2 when any warning was
 
 def load_design(path: Path):
     """The validated design of a config file (the parser, and numpy/shapely with it, load on first use)."""
-    from .io.config import load_design as load
+    from .design.parser import load_design as load
 
     return load(path)
 
@@ -167,9 +167,9 @@ def solve(
                                                                    "(.png unless another extension is given)")] = None,
 ) -> None:
     """Solve the valve's nonlinear axisymmetric magnetostatics and report gap field, coils and saturation."""
+    from .design.solve import solve_design
     from .magnetics.report import summary, summary_text
     from .plots.field import field_map
-    from .solve import solve_design
 
     with _guarded():
         plot = _figure(plot, "--plot")
@@ -199,7 +199,7 @@ def tables(
     cold: Annotated[bool, typer.Option("--cold", help="solve every point from zero (no warm starts)")] = False,
 ) -> None:
     """Tabulate gap field and coil flux linkage / inductance over the grid of coil currents."""
-    from .solve import point_solver
+    from .design.solve import point_solver
     from .tables.build import build_table, error_line, with_error_estimate
     from .tables.store import check_table, load_table, save_table, table_folder
     from .tables.table import CHECK_RTOL
@@ -304,7 +304,7 @@ def transient(
     """Voltage-driven coils with eddy currents in the solid steel (implicit BDF2 time stepping)."""
     from .evaluation.spec import response_spec
     from .evaluation.transient import simulate_step, steel_conductivity
-    from .io.transient_csv import write_csv
+    from .io.csvtable import write_csv_table
     from .magnetics.transient import SwitchOff
     from .plots.transient import plot_transient
 
@@ -327,7 +327,8 @@ def transient(
         else:
             typer.echo(_transient_text(result, data, duration))
         if csv is not None:
-            _note(f"time series written to {write_or_rescue(csv, lambda p: write_csv(result, p), '--csv')}", as_json)
+            written = write_or_rescue(csv, lambda p: write_csv_table(p, *result.table()), "--csv")
+            _note(f"time series written to {written}", as_json)
         if plot is not None:
             _note(f"plot written to {write_or_rescue(plot, lambda p: plot_transient(result, p), '--plot')}", as_json)
 
@@ -376,7 +377,7 @@ def femm_lua(
     current: Annotated[list[str] | None, _CURRENT] = None,
 ) -> None:
     """Write the complete FEMM 4.2 Lua script of the valve, to run by hand: femm.exe -lua-script=valve.lua."""
-    from .design import with_currents
+    from .design.model import with_currents
     from .magnetics.femm import render_lua
 
     with _guarded():
@@ -431,7 +432,7 @@ def evaluate(
 
 def _table_for(design, folder: Path | None, foreign: bool):
     """The design's lookup table: the given folder, else results/<name> when current, else built now."""
-    from .solve import point_solver
+    from .design.solve import point_solver
     from .tables.build import build_table
     from .tables.store import is_own_table, load_table, matching_table, table_folder
 
@@ -462,10 +463,10 @@ def strut(
     strict: Annotated[bool, _STRICT] = False,
 ) -> None:
     """Characterise the MR4S4 strut (two valves, two accumulators) with triangular strokes, as thesis §6.4–6.5."""
+    from .base.units import MM
     from .plots.system import strut_plots
     from .system.report import strut_summary, strut_text, strut_warnings
     from .system.strut import strut_characterisation
-    from .units import MM
 
     with _guarded(), _warnings_seen() as seen:
         if plot is not None:

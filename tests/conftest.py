@@ -8,8 +8,8 @@ from __future__ import annotations
 import pytest
 import shipped
 
+from mrvalve.design.parser import load_design
 from mrvalve.evaluation.evaluate import evaluate
-from mrvalve.io.config import load_design
 from mrvalve.tables.store import load_table
 
 

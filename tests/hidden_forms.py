@@ -36,9 +36,9 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.signal import fftconvolve
 
-from mrvalve.design import Design
+from mrvalve.design.model import Design
+from mrvalve.design.parser import load_design
 from mrvalve.evaluation.spec import LPS
-from mrvalve.io.config import load_design
 from mrvalve.reconcile.forward import Context, Forward
 from mrvalve.reconcile.measured import CurrentStep, FieldCurve, FlowCurve, Measurement, PressureStep
 

@@ -2,8 +2,9 @@
 reconcile stay apart, and the command line starts without the heavy libraries.
 
 Layers, lowest first (a module may import its own layer and those below it):
-units/errors/risetime/version/hermite → materials, coil, geometry → magnetics → design → io → tables, solve
-→ hydraulics → evaluation → system → case → studies | reconcile → plots → cli.
+base (units, errors, version, threads, risetime, hermite, exports) → io (files, stores, CSV and YAML readers,
+key paths) → materials (magnetic materials, wires), geometry → magnetics → design (Design, its parser, solve)
+→ tables → hydraulics → evaluation → system → case → studies | reconcile → plots → cli.
 """
 
 from __future__ import annotations
@@ -18,12 +19,12 @@ import shipped
 
 PACKAGE = shipped.ROOT / "mrvalve"
 LAYERS = {
-    "units": 0, "errors": 0, "risetime": 0, "version": 0, "hermite": 0, "threads": 0, "exports": 0,
-    "materials": 1, "coil": 1, "geometry": 1,
-    "magnetics": 2,
-    "design": 3,
-    "io": 4,
-    "tables": 5, "solve": 5,
+    "base": 0,
+    "io": 1,
+    "materials": 2, "geometry": 2,
+    "magnetics": 3,
+    "design": 4,
+    "tables": 5,
     "hydraulics": 6,
     "evaluation": 7,
     "system": 8,

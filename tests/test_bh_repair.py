@@ -14,11 +14,11 @@ import shipped
 import yaml
 from scipy.optimize import lsq_linear
 
-from mrvalve.errors import ConfigError, MrvalveWarning
-from mrvalve.io.config import design_from_dict, load_design
+from mrvalve.base.errors import ConfigError, MrvalveWarning
+from mrvalve.design.parser import design_from_dict, load_design
+from mrvalve.design.solve import solve_design
 from mrvalve.magnetics.femm.problem import build_problem
-from mrvalve.materials import MU0, REPAIR_MAX_SHIFT, Material, load_library, material_from_spec, repair_bh
-from mrvalve.solve import solve_design
+from mrvalve.materials.library import MU0, REPAIR_MAX_SHIFT, Material, load_library, material_from_spec, repair_bh
 from mrvalve.tables.build import build_table
 from mrvalve.tables.store import load_table, save_table
 

@@ -10,12 +10,12 @@ import pytest
 import shipped
 import yaml
 
+from mrvalve.base.errors import ConfigError, MrvalveError
 from mrvalve.case import case_from_dict, load_case
-from mrvalve.errors import ConfigError, MrvalveError
+from mrvalve.design.parser import load_design
 from mrvalve.evaluation.gap import gap_annulus
 from mrvalve.evaluation.spec import ResponseSpec, eval_spec
 from mrvalve.evaluation.stepmodel import LumpedSteps, ReducedSteps, TransientSteps, named_step_model, step_model
-from mrvalve.io.config import load_design
 from mrvalve.system.spec import system_spec
 from mrvalve.tables.grid import current_axes
 

@@ -11,9 +11,9 @@ import yaml
 from shipped import CONFIGS, DUAL, DUAL_TABLE, ORIGINAL, ORIGINAL_TABLE, WIDE_TABLE
 from typer.testing import CliRunner
 
+from mrvalve.base.errors import MrvalveError
 from mrvalve.cli import app
 from mrvalve.console import PlainProgress, PlainStatus
-from mrvalve.errors import MrvalveError
 from mrvalve.io.outputs import figure_path, write_or_rescue
 
 SWEEP = str(CONFIGS / "sweeps" / "dual_coil_gap_turns.yaml")
@@ -235,7 +235,7 @@ def test_the_optimise_help_states_the_library_default_budget():
 
 
 def test_help_reads_as_a_user_expects():
-    from mrvalve.version import __version__
+    from mrvalve.base.version import __version__
 
     assert run("--version").stdout.strip() == f"mrvalve {__version__}"
     top = run("--help").stdout

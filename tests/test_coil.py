@@ -1,4 +1,4 @@
-"""Tests of mrvalve.coil: wire tables, resistance and winding fill."""
+"""Tests of mrvalve.materials.wires: wire tables, resistance and winding fill."""
 
 import csv
 import math
@@ -6,7 +6,7 @@ from importlib import resources
 
 import pytest
 
-from mrvalve.coil import (
+from mrvalve.materials.wires import (
     ABSOLUTE_ZERO_C,
     COPPER_ALPHA20,
     COPPER_RHO20,

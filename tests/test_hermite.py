@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy.interpolate import CubicHermiteSpline, PchipInterpolator
 
-from mrvalve.hermite import HermiteCurve, pchip_slopes
-from mrvalve.materials import load_library
+from mrvalve.base.hermite import HermiteCurve, pchip_slopes
+from mrvalve.materials.library import load_library
 
 CURVES = {name: m.bh_points for name, m in load_library().items() if m.bh_points}
 

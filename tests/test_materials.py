@@ -1,4 +1,4 @@
-"""Tests of mrvalve.materials: B-H interpolation, reluctivity table, library, specs."""
+"""Tests of mrvalve.materials.library: B-H interpolation, reluctivity table, library, specs."""
 
 import math
 import pickle
@@ -8,7 +8,7 @@ import pytest
 from scipy.constants import mu_0
 from scipy.integrate import trapezoid
 
-from mrvalve.materials import (
+from mrvalve.materials.library import (
     KINDS,
     MU0,
     Material,

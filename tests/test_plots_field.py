@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from mrvalve.design.solve import solve_design
 from mrvalve.magnetics.solution import MeshFieldMap
 from mrvalve.plots.field import _region_node_field, field_map
 from mrvalve.plots.figure import pyplot
-from mrvalve.solve import solve_design
 
 MIN_PNG_BYTES = 50_000
 

@@ -13,7 +13,7 @@
 # read by PyYAML, treats 6.99e6 as a string (mrvalve would still accept it).
 #
 # Keys per entry: kind (steel | fluid | nonmagnetic | air), conductivity, source, and
-# one of bh / mu_r / carlson / like (see mrvalve.materials.material_from_spec).
+# one of bh / mu_r / carlson / like (see mrvalve.materials.library.material_from_spec).
 
 materials:
   steel_1010:

@@ -60,11 +60,11 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import nnls
 
-from ..design import Design
-from ..errors import MrvalveError
+from ..base.errors import MrvalveError
+from ..base.risetime import LEVELS, first_crossing
+from ..design.model import Design
 from ..io.store import KeyedStore, key_of, savez
 from ..magnetics.transient import TransientModel, TransientResult
-from ..risetime import LEVELS, first_crossing
 
 FIT_DURATION = 4.0  # s of the fitting run: its slowest pole, FIT_DURATION / 4, has decayed to 2 % by its end
 FIT_FIRST_STEP = 1e-7  # s: resolves the leakage-inductance rise of the voltage-driven current (from a few µs)

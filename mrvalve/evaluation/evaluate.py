@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..design import Design
-from ..errors import MrvalveWarning
+from ..base.errors import MrvalveWarning
+from ..design.model import Design
 from ..hydraulics.annulus import Annulus, PressureDrop
 from ..hydraulics.limits import field_saturation_flow
 from ..magnetics.operating_point import wire_current_doubt

@@ -25,7 +25,7 @@ import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from ..units import BAR
+from ..base.units import BAR
 from .evaluate import Evaluation, StateResult
 from .stepmodel import CoilStep
 

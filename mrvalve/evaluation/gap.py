@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..design import Design
+from ..design.model import Design
 from ..geometry.model import fluid_band
 from ..hydraulics.annulus import Annulus, PressureDrop, field_drops, pressure_drop
 from ..hydraulics.dynamics import pressure_build_up

@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from ..units import BAR
+from ..base.units import BAR
 from .evaluate import Evaluation
 from .figures import step_quantities
 from .stepmodel import TRANSIENT_DURATION

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..design import Design
-from ..units import BAR
+from ..base.units import BAR
+from ..design.model import Design
 
 
 @dataclass(frozen=True)

@@ -49,8 +49,8 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicHermiteSpline
 from scipy.optimize import OptimizeResult  # what solve_ivp returns
 
-from ..errors import MrvalveError
-from ..risetime import LEVELS, first_crossing
+from ..base.errors import MrvalveError
+from ..base.risetime import LEVELS, first_crossing
 from ..tables.table import Table, grid_interpolator
 
 SETTLE_RTOL = 1e-6  # settled: every current within this × the current scale of its steady value

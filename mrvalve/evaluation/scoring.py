@@ -32,7 +32,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..design import Design
+from ..design.model import Design
 from .evaluate import Evaluation
 from .requirements import check_requirements, score
 from .spec import EvalSpec

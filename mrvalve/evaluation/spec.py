@@ -46,12 +46,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..design import Design
-from ..errors import ConfigError
+from ..base.errors import ConfigError
+from ..base.units import BAR, KAPM, LPS, MM, MS
+from ..design.model import Design
 from ..hydraulics.annulus import FIELD_LOSS_FORMS
 from ..hydraulics.rheology import Viscosity, YieldStress
 from ..io.yamlsource import Section, Source, load_yaml
-from ..units import BAR, KAPM, LPS, MM, MS
 
 # key names of the sections this module parses that other modules write into a config (reconcile's effects):
 # each lives here only

@@ -17,10 +17,10 @@ from typing import ClassVar, Protocol
 
 import numpy as np
 
-from ..design import Design
-from ..errors import MrvalveError
+from ..base.errors import MrvalveError
+from ..base.risetime import LEVELS, first_crossing
+from ..design.model import Design
 from ..hydraulics.annulus import Annulus
-from ..risetime import LEVELS, first_crossing
 from ..tables.table import Table
 from .eddy_reduced import FitStore
 from .gap import idle_sliced, lagged_field_dp, step_field_dp, supply_step

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..design import Design
+from ..design.model import Design
 from ..io.store import KeyedStore, hash_key
 from ..tables.key import table_key
 from ..tables.table import Table

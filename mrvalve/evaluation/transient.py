@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from ..design import Design
-from ..errors import MrvalveError
+from ..base.errors import MrvalveError
+from ..design.model import Design
 from ..hydraulics.annulus import Annulus
 from ..magnetics.settings import SolverSettings
 from ..magnetics.transient import TransientModel, TransientResult, transient_model

@@ -2,7 +2,7 @@
 
 A `Geometry` is what every field backend consumes. It is produced from a
 config by a template (`templates.py`) or from explicit regions
-(`io/config.py`), never edited afterwards.
+(`design/parser.py`), never edited afterwards.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, Polygon
 
-from ..coil import Wire, copper_resistivity
+from ..materials.wires import Wire, copper_resistivity
 from .outline import CORNER_TURN
 
 

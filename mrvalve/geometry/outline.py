@@ -23,7 +23,7 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
-from ..units import MM
+from ..base.units import MM
 
 ARC_STEP = math.radians(5.0)  # largest angle between neighbouring polyline vertices of an arc
 ARC_SAGITTA = 0.5e-6  # m, largest distance between an arc and its polyline

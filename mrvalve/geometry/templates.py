@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import shapely
 from shapely.geometry import box
 
-from ..errors import ConfigError
+from ..base.errors import ConfigError
 from .model import Probe, Region, Winding
 from .outline import OutlineError, floor_digits, round_corners
 

@@ -1,14 +1,14 @@
-"""Files in and out: YAML configs with their line numbers, the one key-path grammar, the one atomic write and keyed
-disk store (store.py), the one reader of measured CSV tables (csvtable.py), CSV series."""
+"""Files in and out, below every physical layer: YAML with line numbers (yamlsource), the one key-path
+grammar (keypath), the one atomic write and keyed disk store (store), the one CSV table reader and writer
+(csvtable), folder locks and output paths (files, outputs)."""
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from ..exports import lazy_exports
+from ..base.exports import lazy_exports
 
 _WHERE = {  # public name → the module of this package that defines it
-    "load_design": "config", "design_from_dict": "config",
     "load_yaml": "yamlsource", "parse_yaml": "yamlsource", "Section": "yamlsource", "Source": "yamlsource",
     "get_key": "keypath", "set_key": "keypath", "delete_key": "keypath",
     "folder_lock": "files",
@@ -16,13 +16,12 @@ _WHERE = {  # public name → the module of this package that defines it
     "read_csv_table": "csvtable", "CsvError": "csvtable",
 }
 __all__ = [  # = the keys of _WHERE (tests/test_architecture.py checks)
-    "atomic_write", "atomic_write_text", "CsvError", "delete_key", "design_from_dict", "folder_lock", "get_key",
-    "KeyedStore", "load_design", "load_yaml", "parse_yaml", "read_csv_table", "Section", "set_key", "Source",
+    "atomic_write", "atomic_write_text", "CsvError", "delete_key", "folder_lock", "get_key",
+    "KeyedStore", "load_yaml", "parse_yaml", "read_csv_table", "Section", "set_key", "Source",
 ]
 __getattr__, __dir__ = lazy_exports(__name__, _WHERE)
 
 if TYPE_CHECKING:  # for type checkers and IDEs; at run time each name loads on first use
-    from .config import design_from_dict, load_design
     from .csvtable import CsvError, read_csv_table
     from .files import folder_lock
     from .keypath import delete_key, get_key, set_key

@@ -12,10 +12,12 @@ so that a mistake found later names ``file:line: column N (name): ...``.
 from __future__ import annotations
 
 import csv
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import MrvalveError
+from ..base.errors import MrvalveError
+from .store import atomic_write
 
 DELIMITERS = (",", ";", "\t")  # in order of preference, as the header shows them
 
@@ -115,3 +117,14 @@ def _cells(shown: str, line: int, text: str, delim: str) -> tuple[str, ...]:
         return tuple(c.strip() for c in next(csv.reader([text], delimiter=delim, skipinitialspace=True)))
     except csv.Error as exc:
         raise CsvError(f"{shown}:{line}: the line is not valid CSV ({exc}); check its quotes", shown, line) from None
+
+
+def write_csv_table(path: str | Path, header: Sequence[str], rows: Iterable[Sequence[float]]) -> Path:
+    """Write a numeric table as CSV (10 significant digits), atomically: a reader sees the old file or the new."""
+    def write(tmp: Path) -> None:
+        with tmp.open("w", newline="", encoding="utf-8") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(header)
+            writer.writerows([f"{float(v):.10g}" for v in row] for row in rows)
+
+    return atomic_write(path, write)

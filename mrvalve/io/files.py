@@ -13,7 +13,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager, suppress
 from pathlib import Path
 
-from ..errors import MrvalveError, MrvalveWarning
+from ..base.errors import MrvalveError, MrvalveWarning
 from .store import atomic_write, atomic_write_text
 
 __all__ = ["LOCK_NAME", "atomic_write", "atomic_write_text", "folder_lock"]

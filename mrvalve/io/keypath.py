@@ -11,7 +11,7 @@ import copy
 import re
 from typing import Any
 
-from ..errors import MrvalveError
+from ..base.errors import MrvalveError
 
 PATTERN = re.compile(r"[A-Za-z_]\w*(?:\[\d+\])*(?:\.[A-Za-z_]\w*(?:\[\d+\])*)*")
 _PART = re.compile(r"[^.\[\]]+|\[\d+\]")

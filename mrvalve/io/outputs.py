@@ -8,7 +8,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TypeVar
 
-from ..errors import MrvalveError
+from ..base.errors import MrvalveError
 
 # what matplotlib's Agg canvas can save (figure.canvas.get_supported_filetypes())
 FIGURE_FORMATS = frozenset({"png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif", "tiff", "webp",

@@ -15,7 +15,7 @@ from typing import Any
 
 import yaml
 
-from ..errors import ConfigError
+from ..base.errors import ConfigError
 from .keypath import child
 
 _MISSING = object()

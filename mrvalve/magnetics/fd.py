@@ -13,10 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import MrvalveError
+from ..base.errors import MrvalveError
+from ..base.threads import one_thread
 from ..geometry.model import Geometry
-from ..materials import Material
-from ..threads import one_thread
+from ..materials.library import Material
 from .discretise import CellSystem, cell_system, expand, scatter
 from .fields import part_saturation, probe_result
 from .grid import Grid, build_grid

@@ -18,10 +18,10 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ..errors import MrvalveError
+from ..base.errors import MrvalveError
+from ..base.threads import one_thread
 from ..geometry.model import Geometry
-from ..materials import Material
-from ..threads import one_thread
+from ..materials.library import Material
 from .fd import WarmStart
 from .fields import part_saturation
 from .mesh import Mesh, mesh_geometry

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..geometry.model import Probe
-from ..materials import Material
+from ..materials.library import Material
 from .grid import Grid
 from .solution import PartSaturation, ProbeResult, SegmentResult
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..errors import ConfigError, MrvalveWarning
+from ..base.errors import ConfigError, MrvalveWarning
 
 
 @dataclass(frozen=True)

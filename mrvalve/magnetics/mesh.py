@@ -26,7 +26,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, box
 
-from ..errors import ConfigError, MrvalveWarning
+from ..base.errors import ConfigError, MrvalveWarning
 from ..geometry.model import Geometry
 
 CORNER_TURN = np.radians(6.0)  # an outline vertex turning more than this is a corner (arc polylines turn ≤ 5°)

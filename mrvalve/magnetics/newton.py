@@ -19,7 +19,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.linalg import lapack
 
-from ..materials import Material
+from ..materials.library import Material
 from .discretise import CellSystem, expand, scatter
 
 ROUNDOFF_TRIALS = 4  # line-search steps in a row whose energy change is round-off before it gives up

@@ -1,6 +1,6 @@
 """Doubtful operating points: a current density no enamelled wire survives, steel driven far past its B–H data.
 
-Both checks look at a solved point and return plain messages; `mrvalve.solve` turns them into
+Both checks look at a solved point and return plain messages; `mrvalve.design.solve` turns them into
 `MrvalveWarning`s, at most one per coil and one per steel material for each solve or table.
 
 Wire current density.  With no cooling at all, copper at current density J heats at
@@ -21,9 +21,9 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+from ..base.units import MM2
 from ..geometry.model import Coil, Geometry
-from ..materials import Material
-from ..units import MM2
+from ..materials.library import Material
 from .solution import FieldSolution, PartSaturation
 
 WIRE_J_LIMIT: float = 100.0 / MM2

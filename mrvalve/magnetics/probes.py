@@ -21,7 +21,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..geometry.model import Probe
-from ..materials import Material
+from ..materials.library import Material
 from .p2 import P2Mesh, barycentric, field_operators
 from .solution import ProbeResult, SegmentResult
 

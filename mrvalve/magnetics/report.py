@@ -6,8 +6,8 @@ from typing import Any
 
 import numpy as np
 
+from ..base.units import MM2
 from ..geometry.model import Coil, Geometry
-from ..units import MM2
 from .solution import FieldSolution
 
 

@@ -12,7 +12,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ..errors import MrvalveError
+from ..base.errors import MrvalveError
 from .fd import FdModel
 from .newton import EnergyState, NewtonSettings, factorise, jacobian
 

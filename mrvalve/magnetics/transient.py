@@ -76,10 +76,10 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.optimize import brentq
 
-from ..errors import MrvalveError
+from ..base.errors import MrvalveError
+from ..base.risetime import LEVELS, first_crossing
 from ..geometry.model import Geometry
-from ..materials import Material
-from ..risetime import LEVELS, first_crossing
+from ..materials.library import Material
 from .discretise import assemble, eddy_mass, expand
 from .fd import FdModel, SolverSettings, prepare
 from .fields import probe_result
@@ -189,6 +189,18 @@ class TransientResult:
     def current(self, coil: str) -> np.ndarray:
         """One coil's current over `t` (A)."""
         return self.currents[:, _coil_index(self.coil_names, coil)]
+
+    def table(self) -> tuple[list[str], np.ndarray]:
+        """The run as columns (SI units in the names) and one row per sample: t, each coil's current, flux
+        linkage and emf, gap |H|, field ΔP, powers."""
+        names = self.coil_names
+        header = (["t_s"] + [f"i_{n}_A" for n in names] + [f"lambda_{n}_Wb" for n in names]
+                  + [f"emf_{n}_V" for n in names]
+                  + ["gap_H_active_Apm", "gap_H_mean_Apm", "field_dp_Pa", "eddy_power_W", "stored_energy_J"])
+        columns = [self.t[:, None], self.currents, self.flux_linkage, self.emf,
+                   np.column_stack([self.gap_h_active, self.gap_h_mean, self.field_dp, self.eddy_power,
+                                    self.stored_energy])]
+        return header, np.hstack(columns)
 
 
 # -- the model ---------------------------------------------------------------------------------------

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..units import BAR, LPS
+from ..base.units import BAR, LPS
 from .figure import finish_figure, pyplot
 
 

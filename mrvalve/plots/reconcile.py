@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io.config import design_from_dict
+from ..design.parser import design_from_dict
 from ..reconcile.fit import Reconciliation, sensor_readings
 from ..reconcile.forward import Forward
 from ..reconcile.measured import FieldCurve, FlowCurve, Measurement, Static, Step

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import MrvalveError
+from ..base.errors import MrvalveError
 from ..evaluation.figures import is_figure, parse_column
 from ..studies.sweep import SweepResult, pareto_front
 from .figure import finish_figure, pyplot

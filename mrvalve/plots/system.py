@@ -9,12 +9,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import MrvalveError
+from ..base.errors import MrvalveError
+from ..base.units import BAR, MM
 from ..system.comfort import psd, transmissibility, weighted, weighting_gain
 from ..system.quarter_car import Ride, RideFigures, ride_figures
 from ..system.spec import LITRE
 from ..system.strut import StrutCharacterisation, StrutRun, force_velocity
-from ..units import BAR, MM
 from .figure import finish_figure, pyplot
 
 KN = 1e3  # N per kN

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..base.units import BAR, LPS
 from ..magnetics.transient import TransientResult
-from ..units import BAR, LPS
 from .figure import finish_figure, pyplot
 
 

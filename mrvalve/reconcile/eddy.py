@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..design import Design
+from ..design.model import Design
 from ..evaluation.spec import EvalSpec
 from ..evaluation.transient import eddy_current_model, steel_conductivity
 from ..io.store import KeyedStore, atomic_write, parts_key, savez

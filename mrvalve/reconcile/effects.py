@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..design import Design
-from ..materials import MU0
+from ..design.model import Design
+from ..materials.library import MU0
 from . import sensors
 from .measured import CurrentStep, FieldCurve, FlowCurve, Measurement, PressureStep
 

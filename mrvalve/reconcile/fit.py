@@ -52,10 +52,10 @@ import numpy as np
 from scipy import stats
 from scipy.optimize import least_squares
 
-from ..design import Design, config_hash
-from ..errors import ConfigError, MrvalveError
+from ..base.errors import ConfigError, MrvalveError
+from ..design.model import Design, config_hash
+from ..design.parser import design_from_dict
 from ..evaluation.spec import eval_spec
-from ..io.config import design_from_dict
 from ..io.keypath import get_key, set_key
 from ..io.yamlsource import Section, Source
 from .diagnosis import Finding, diagnose, unit_slips

@@ -25,8 +25,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..design import Design
-from ..errors import MrvalveError
+from ..base.errors import MrvalveError
+from ..base.risetime import LEVELS, first_crossing
+from ..design.model import Design
+from ..design.parser import design_from_dict
+from ..design.solve import point_solver
 from ..evaluation.gap import (
     gap_annulus,
     lagged_field_dp,
@@ -38,9 +41,6 @@ from ..evaluation.gap import (
 from ..evaluation.spec import EvalSpec, eval_spec
 from ..evaluation.transient import steel_conductivity
 from ..hydraulics.annulus import Annulus
-from ..io.config import design_from_dict
-from ..risetime import LEVELS, first_crossing
-from ..solve import point_solver
 from ..tables import Table, build_table, cached_table
 from ..tables.grid import REVERSE_REACH, span_axis
 from ..tables.key import field_hash, table_key

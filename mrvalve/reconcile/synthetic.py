@@ -17,9 +17,9 @@ from functools import singledispatch
 
 import numpy as np
 
-from ..design import Design
+from ..design.model import Design
+from ..design.parser import design_from_dict, load_design
 from ..evaluation.spec import LPS, eval_spec
-from ..io.config import design_from_dict, load_design
 from .effects import EFFECTS, sensor_readings
 from .forward import Forward
 from .measured import KINDS, CurrentStep, FieldCurve, FlowCurve, Measurement, PressureStep

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from ..exports import lazy_exports
+from ..base.exports import lazy_exports
 
 _WHERE = {  # public name → the module of this package that defines it
     "run_sweep": "sweep", "SweepResult": "sweep",

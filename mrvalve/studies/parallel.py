@@ -14,7 +14,7 @@ from typing import Any
 
 from joblib import Parallel, delayed, parallel_config
 
-from ..errors import ConfigError, MrvalveError
+from ..base.errors import ConfigError, MrvalveError
 
 
 def check_count(option: str, value: object, minimum: int = 1, every: bool = False) -> int:

@@ -28,24 +28,24 @@ from typing import Any
 
 import numpy as np
 
+from ..base.errors import ConfigError, MrvalveError
+from ..base.threads import one_thread
 from ..case import Case, case_of
-from ..design import Design
-from ..errors import ConfigError, MrvalveError
+from ..design.model import Design
+from ..design.parser import design_from_dict
+from ..design.solve import point_solver
 from ..evaluation.evaluate import Evaluation, evaluate
 from ..evaluation.figures import figure_columns
 from ..evaluation.scoring import merged, scored_parts, scored_spec
 from ..evaluation.spec import EvalSpec
 from ..evaluation.stepstore import StepStore
-from ..io.config import design_from_dict
 from ..io.keypath import set_key
-from ..solve import point_solver
 from ..system.figures import system_columns
 from ..system.ridespec import check_ride
 from ..tables.build import build_table
 from ..tables.key import table_key
 from ..tables.store import cached_table
 from ..tables.table import Table
-from ..threads import one_thread
 
 POINT_SOURCE = "<sweep point>"
 

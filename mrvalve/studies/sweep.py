@@ -33,14 +33,14 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from ..design import config_hash
-from ..errors import MrvalveError
+from ..base.errors import MrvalveError
+from ..base.version import __version__
+from ..design.model import config_hash
 from ..evaluation.figures import parse_column
 from ..io.files import atomic_write, atomic_write_text, folder_lock
 from ..io.store import KeyedStore
 from ..tables.key import table_key
 from ..tables.store import cache_folder, is_stored
-from ..version import __version__
 from .parallel import check_jobs, parallel_map
 from .point import PointResult, evaluate_point, with_params
 from .sweepspec import SweepPlan, load_sweep, point_id

@@ -34,9 +34,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ConfigError, MrvalveError
+from ..base.errors import ConfigError, MrvalveError
+from ..design.parser import design_from_dict
 from ..evaluation.spec import eval_spec
-from ..io.config import design_from_dict
 from ..io.keypath import delete_key, is_key_path, set_key
 from ..io.yamlsource import Section, load_yaml
 from .point import check_shared_settings, related, with_params

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from ..exports import lazy_exports
+from ..base.exports import lazy_exports
 
 _WHERE = {  # public name → the module of this package that defines it
     "Strut": "strut", "StrutLaw": "strut", "strut_characterisation": "strut", "StrutCharacterisation": "strut",

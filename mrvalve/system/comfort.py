@@ -21,7 +21,7 @@ import math
 import numpy as np
 from scipy import signal
 
-from ..errors import MrvalveError
+from ..base.errors import MrvalveError
 
 Q1 = 1 / math.sqrt(2)  # the band limits' Q (Butterworth; ISO 2631-4 rounds it to 0.71)
 

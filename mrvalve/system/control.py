@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..design import Design
+from ..design.model import Design
 from ..evaluation.gap import gap_annulus
 from ..evaluation.spec import EvalSpec
 from ..evaluation.stepmodel import StepModel, step_model

@@ -19,14 +19,14 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from ..design import Design
-from ..errors import MrvalveError
+from ..base.errors import MrvalveError
+from ..base.units import BAR, MM
+from ..design.model import Design
 from ..evaluation.figures import RIDE_QUANTITIES, ride_column, strut_column
 from ..evaluation.gap import gap_annulus
 from ..evaluation.spec import EvalSpec
 from ..hydraulics.annulus import Annulus
 from ..tables.table import Table
-from ..units import BAR, MM
 from .control import Skyhook, valve_lag
 from .quarter_car import DEFAULT_OUTPUT_RATE, quarter_car_for, ride_figures
 from .ridespec import RideCase, RideSpec

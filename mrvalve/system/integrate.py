@@ -27,7 +27,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-from ..errors import MrvalveError
+from ..base.errors import MrvalveError
 
 EVENT_TIME_TOL = 1e-8  # s: an event's bracket is narrowed to this (a state error of order this times a jump in rate)
 MAX_EVENT_ITERATIONS = 60

@@ -33,8 +33,8 @@ from typing import Any, Protocol
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from ..design import Design
-from ..errors import ConfigError, MrvalveError
+from ..base.errors import ConfigError, MrvalveError
+from ..design.model import Design
 from ..evaluation.spec import EvalSpec
 from ..tables.table import Table
 from .control import Skyhook, skyhook_force, valve_lag

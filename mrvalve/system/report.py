@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from ..units import BAR, MM
+from ..base.units import BAR, MM
 from .quarter_car import NOT_CONVERGED, Ride, RideErrors, RideFigures
 from .spec import StrutSpec
 from .strut import StrutCharacterisation, StrutRun, force_velocity

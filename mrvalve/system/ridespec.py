@@ -31,8 +31,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..design import Design
-from ..errors import ConfigError
+from ..base.errors import ConfigError
+from ..design.model import Design
 from ..io.yamlsource import Section, Source
 from . import roads
 from .settings import SETTING_NAMES

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import MrvalveError, MrvalveWarning
+from ..base.errors import MrvalveError, MrvalveWarning
 from ..io.cells import cell_number
 from ..io.csvtable import CsvError, CsvTable, read_csv_table
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..design import Design, with_currents
-from ..errors import ConfigError
+from ..base.errors import ConfigError
+from ..design.model import Design, with_currents
 from .spec import StrutSpec
 
 # name → fractions of (large damping, large blocking, small damping, small blocking); thesis Table 6.1

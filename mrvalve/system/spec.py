@@ -44,10 +44,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..design import Design
-from ..errors import ConfigError
+from ..base.errors import ConfigError
+from ..base.units import BAR, MM, MM2
+from ..design.model import Design
 from ..io.yamlsource import Section, Source, load_yaml
-from ..units import BAR, MM, MM2
 from .stops import Stops, StopSpec
 
 GRAVITY = 9.80665  # m/s²

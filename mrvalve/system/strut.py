@@ -30,8 +30,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..design import Design
-from ..errors import MrvalveError
+from ..base.errors import MrvalveError
+from ..design.model import Design
 from ..evaluation.spec import EvalSpec
 from ..hydraulics.annulus import Annulus
 from ..tables.table import Table

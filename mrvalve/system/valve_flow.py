@@ -21,8 +21,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..design import Design
-from ..errors import MrvalveError, MrvalveWarning
+from ..base.errors import MrvalveError, MrvalveWarning
+from ..design.model import Design
 from ..evaluation.gap import gap_annulus, pressure_drop_for
 from ..evaluation.spec import EvalSpec
 from ..hydraulics.annulus import Annulus

@@ -9,10 +9,10 @@ from dataclasses import asdict
 
 import numpy as np
 
-from ..design import Design
+from ..base.threads import one_thread
+from ..base.version import __version__
+from ..design.model import Design
 from ..magnetics.solution import FieldSolution
-from ..threads import one_thread
-from ..version import __version__
 from .grid import current_axes
 from .table import Table
 
@@ -123,7 +123,7 @@ def with_error_estimate(design: Design, table: Table, backend: str | None = None
     """
     from dataclasses import replace
 
-    from ..solve import estimate_at
+    from ..design.solve import estimate_at
 
     if (backend or design.settings.backend) != "fe":
         return table

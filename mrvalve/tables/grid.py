@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..design import Design
+from ..design.model import Design
 from ..io.yamlsource import Section, Source
 
 DEFAULT_STEPS = 11

@@ -1,7 +1,7 @@
 """The identity of a lookup table: one key (`table_key`) for every cache that keeps tables or what they give.
 
 A table is fixed by the config sections its field depends on (the magnetics
-hash, `mrvalve.design.magnetics_hash`, which also names the solver backend
+hash, `mrvalve.design.model.magnetics_hash`, which also names the solver backend
 and its revision) and by its current axes. Three keys follow from that, each
 naming folders already on disk, so each keeps its form:
 
@@ -20,7 +20,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from ..design import MAGNETIC_SECTIONS, config_hash, magnetics_hash
+from ..design.model import MAGNETIC_SECTIONS, config_hash, magnetics_hash
 from ..io.store import hash_key, key_of, parts_key
 
 STATIC_FIELD_CHARS = 16  # hex digits of reconcile's table keys (the names of its cached tables)

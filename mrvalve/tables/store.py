@@ -18,7 +18,6 @@ cache folder, in ``tables/<magnetics hash>/`` below it (`cached_table`).
 
 from __future__ import annotations
 
-import csv
 import json
 import warnings
 from collections.abc import Callable
@@ -27,9 +26,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ..design import Design
-from ..errors import MrvalveError, MrvalveWarning
-from ..io.store import KeyedStore, atomic_write, atomic_write_text, key_of
+from ..base.errors import MrvalveError, MrvalveWarning
+from ..design.model import Design
+from ..io.csvtable import write_csv_table
+from ..io.store import KeyedStore, atomic_write_text, key_of
 from .key import table_key
 from .table import CHECK_RTOL, Table
 
@@ -46,11 +46,11 @@ def save_table(table: Table, folder: str | Path) -> Path:
     names = sorted(table.quantities)
     rows = [list(pt) + [table.quantities[n][idx] for n in names] for pt, idx in zip(grid, np.ndindex(*table.shape),
                                                                                       strict=True)]
-    _write_csv(folder / "table.csv", current_cols + names, rows)
+    write_csv_table(folder / "table.csv", current_cols + names, rows)
     for probe, (z, h) in table.profiles.items():
         header = current_cols + [f"H_Apm@z={zi * 1e3:.4f}mm" for zi in z]
         prows = [list(pt) + list(h[idx]) for pt, idx in zip(grid, np.ndindex(*table.shape), strict=True)]
-        _write_csv(folder / f"profile_{probe}.csv", header, prows)
+        write_csv_table(folder / f"profile_{probe}.csv", header, prows)
     data = {
         "coils": list(table.coil_names),
         "axes_A": [a.tolist() for a in table.axes],
@@ -61,17 +61,6 @@ def save_table(table: Table, folder: str | Path) -> Path:
     atomic_write_text(folder / "meta.yaml", yaml.safe_dump(table.meta, sort_keys=False))
     atomic_write_text(folder / TABLE_FILE, json.dumps(data, indent=1))  # last: `is_stored` reads it
     return folder
-
-
-def _write_csv(path: Path, header: list[str], rows: list[list[float]]) -> None:
-    def write(tmp: Path) -> None:
-        with tmp.open("w", newline="", encoding="utf-8") as fh:
-            writer = csv.writer(fh)
-            writer.writerow(header)
-            for row in rows:
-                writer.writerow([f"{float(v):.10g}" for v in row])
-
-    atomic_write(path, write)
 
 
 def load_table(folder: str | Path) -> Table:

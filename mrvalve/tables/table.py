@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import MrvalveError
+from ..base.errors import MrvalveError
 
 CHECK_RTOL = 1e-4  # of each quantity's largest magnitude over the table
 

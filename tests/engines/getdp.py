@@ -57,9 +57,9 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, Point, Polygon, box
 
+from mrvalve.base.units import MU0
 from mrvalve.geometry.model import Geometry, Probe
-from mrvalve.materials import Material
-from mrvalve.units import MU0
+from mrvalve.materials.library import Material
 
 GRADING = 0.25  # growth of the element size per unit distance from the gap and the corners
 NU_RTOL = 1e-5  # the thinned ν(|B|²) table stays this close to mrvalve's full table

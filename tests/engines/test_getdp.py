@@ -20,11 +20,11 @@ import pytest
 import shipped
 
 import mrvalve
-import mrvalve.solve
+import mrvalve.design.solve
 from engines.getdp import ConvergenceSeries, convergence_series, missing, solve_getdp
-from mrvalve.design import with_currents
-from mrvalve.io.config import design_from_dict
-from mrvalve.units import MU0
+from mrvalve.base.units import MU0
+from mrvalve.design.model import with_currents
+from mrvalve.design.parser import design_from_dict
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(missing() is not None, reason=f"GetDP engine: {missing()}")]
 
@@ -82,7 +82,7 @@ def _thickness_factor(a: float, b: float) -> float:
     return (a**2 + integral / w**2) / (0.5 * (a + b)) ** 2
 
 
-@pytest.mark.filterwarnings("ignore::mrvalve.errors.MrvalveWarning")  # 80 A/mm² in 0.1 mm wire: a linear check
+@pytest.mark.filterwarnings("ignore::mrvalve.base.errors.MrvalveWarning")  # 80 A/mm² in 0.1 mm wire: a linear check
 def test_getdp_long_solenoid_field_and_flux_linkage():
     """An air-cored solenoid, 20–20.5 mm radius, 200 mm long, 500 turns at 1 A, in a box 30 radii wide.
 
@@ -152,7 +152,7 @@ def test_getdp_mesh_convergence(config):
 BACKEND = "fe"
 
 
-@pytest.mark.skipif(BACKEND not in mrvalve.solve.BACKENDS, reason=f"backend {BACKEND} not yet available")
+@pytest.mark.skipif(BACKEND not in mrvalve.design.solve.BACKENDS, reason=f"backend {BACKEND} not yet available")
 @pytest.mark.parametrize("config", sorted(CONFIGS))
 def test_builtin_solver_agrees_with_getdp(config):
     """`solve_design(design, backend=BACKEND)` at the operating currents against GetDP's converged answer:

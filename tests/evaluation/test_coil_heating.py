@@ -17,12 +17,12 @@ import yaml
 from scipy.integrate import quad, solve_ivp
 from scipy.optimize import brentq
 
-from mrvalve.coil import COPPER_ALPHA20
-from mrvalve.errors import ConfigError, MrvalveError, MrvalveWarning
+from mrvalve.base.errors import ConfigError, MrvalveError, MrvalveWarning
+from mrvalve.design.parser import design_from_dict, load_design
 from mrvalve.evaluation.gap import supply_step
 from mrvalve.evaluation.response import SETTLE_RTOL, step_response
 from mrvalve.geometry.model import CoilHeating
-from mrvalve.io.config import design_from_dict, load_design
+from mrvalve.materials.wires import COPPER_ALPHA20
 from mrvalve.tables.table import Table
 
 L, R, RS, V = 0.5, 10.0, 2.0, 12.0  # H, Ω, Ω, V: τ_el = L/(R + Rs) = 42 ms

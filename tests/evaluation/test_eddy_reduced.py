@@ -15,11 +15,11 @@ import pytest
 import shipped
 import yaml
 
-from mrvalve.errors import ConfigError
+from mrvalve.base.errors import ConfigError
+from mrvalve.design.parser import design_from_dict
 from mrvalve.evaluation import eddy_reduced as er
 from mrvalve.evaluation.spec import eval_spec
 from mrvalve.evaluation.transient import eddy_current_model
-from mrvalve.io.config import design_from_dict
 
 TIMES_RTOL = 0.02
 REFERENCE_STEPS = 240  # the solver's steps: its own times within 0.3 % of 480 steps'

@@ -11,12 +11,12 @@ import shipped
 import yaml
 from typer.testing import CliRunner
 
+from mrvalve.base.errors import ConfigError, MrvalveError
 from mrvalve.cli import app
-from mrvalve.errors import ConfigError, MrvalveError
+from mrvalve.design.parser import design_from_dict
 from mrvalve.evaluation.evaluate import evaluate, gap_annulus
 from mrvalve.evaluation.spec import eval_spec
 from mrvalve.hydraulics.annulus import viscous_drop
-from mrvalve.io.config import design_from_dict
 from mrvalve.tables.store import load_table
 
 DUAL = str(shipped.CONFIGS / "dual_coil_051.yaml")
@@ -194,7 +194,7 @@ def test_a_state_at_an_absurd_current_warns_even_with_a_stored_table(dual_design
     """The table was solved elsewhere, so the evaluator checks the states' own currents (A/mm² in the wire)."""
     import dataclasses
 
-    from mrvalve.errors import MrvalveWarning
+    from mrvalve.base.errors import MrvalveWarning
     from mrvalve.evaluation.spec import CoilState
 
     spec = eval_spec(dual_design)

@@ -9,7 +9,7 @@ import pytest
 from scipy.integrate import quad
 from scipy.linalg import expm
 
-from mrvalve.errors import MrvalveError
+from mrvalve.base.errors import MrvalveError
 from mrvalve.evaluation.response import StepResponse, along, step_response, time_constant
 from mrvalve.tables.table import Table
 

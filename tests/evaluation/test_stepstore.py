@@ -8,11 +8,11 @@ import numpy as np
 import shipped
 import yaml
 
+from mrvalve.design.parser import design_from_dict
+from mrvalve.design.solve import point_solver
 from mrvalve.evaluation.evaluate import evaluate
 from mrvalve.evaluation.figures import figure_columns
 from mrvalve.evaluation.stepstore import StepStore
-from mrvalve.io.config import design_from_dict
-from mrvalve.solve import point_solver
 from mrvalve.tables.build import build_table
 
 

@@ -16,10 +16,10 @@ import shapely
 import shipped
 import yaml
 
-from mrvalve.errors import ConfigError
+from mrvalve.base.errors import ConfigError
+from mrvalve.design.parser import design_from_dict, load_design
+from mrvalve.design.solve import solve_design
 from mrvalve.geometry.outline import ARC_SAGITTA
-from mrvalve.io.config import design_from_dict, load_design
-from mrvalve.solve import solve_design
 
 SNAPSHOT = json.loads((Path(__file__).parent / "sharp_templates.json").read_text(encoding="utf-8"))
 CORE_COIL = {  # the snapshot's annular_core_coil_2_stages

@@ -9,13 +9,13 @@ import pytest
 import shipped
 import yaml
 
-from mrvalve.errors import ConfigError
+from mrvalve.base.errors import ConfigError
+from mrvalve.design.parser import design_from_dict
 from mrvalve.evaluation.evaluate import evaluate
 from mrvalve.evaluation.spec import eval_spec
 from mrvalve.hydraulics.annulus import Annulus, pressure_drop, viscous_drop, wall_shear_rate
 from mrvalve.hydraulics.dynamics import first_order_lag, pressure_build_up
 from mrvalve.hydraulics.rheology import Viscosity, YieldStress
-from mrvalve.io.config import design_from_dict
 from mrvalve.tables.store import load_table
 
 ANNULUS = Annulus(gap=0.5e-3, mean_radius=27e-3, length=50e-3)

@@ -10,12 +10,12 @@ import pytest
 import shipped
 import yaml
 
-from mrvalve.errors import ConfigError
+from mrvalve.base.errors import ConfigError
+from mrvalve.design.parser import design_from_dict, load_design
 from mrvalve.evaluation.spec import eval_spec
 from mrvalve.hydraulics.annulus import Annulus, field_loss_factor, pressure_drop, wall_shear_rate
 from mrvalve.hydraulics.dynamics import chain_lag, first_order_lag, pressure_build_up
 from mrvalve.hydraulics.rheology import THESIS_VISCOSITY, Viscosity, YieldStress
-from mrvalve.io.config import design_from_dict, load_design
 
 ANNULUS = Annulus(gap=0.9e-3, mean_radius=15.45e-3, length=50e-3)
 Z = np.linspace(0.0, 20e-3, 41)

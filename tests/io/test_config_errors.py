@@ -21,12 +21,12 @@ import yaml
 from pot import POT
 from typer.testing import CliRunner
 
+from mrvalve.base.errors import ConfigError, MrvalveWarning
 from mrvalve.cli import app
-from mrvalve.coil import resistance, turns_that_fit, wire_from_spec
-from mrvalve.errors import ConfigError, MrvalveWarning
+from mrvalve.design.parser import design_from_dict, load_design
+from mrvalve.design.solve import solve_design
 from mrvalve.geometry.model import Winding
-from mrvalve.io.config import design_from_dict, load_design
-from mrvalve.solve import solve_design
+from mrvalve.materials.wires import resistance, turns_that_fit, wire_from_spec
 
 DUAL = shipped.DUAL
 

@@ -17,9 +17,9 @@ import pytest
 import yaml
 from pot import POT
 
-from mrvalve.errors import ConfigError
+from mrvalve.base.errors import ConfigError
+from mrvalve.design.parser import load_design
 from mrvalve.geometry.outline import ARC_SAGITTA
-from mrvalve.io.config import load_design
 
 MM2 = 1e-6
 
@@ -104,7 +104,7 @@ def test_arc_edge_and_its_options(tmp_path):
 
 def test_a_half_disc_against_the_axis_builds_and_solves(tmp_path):
     """Two vertices on the axis joined by an arc: a ball end on the post (π R²/2), meshed by the fd solver."""
-    from mrvalve.solve import solve_design
+    from mrvalve.design.solve import solve_design
 
     cfg = copy.deepcopy(POT)
     cfg["geometry"]["regions"].insert(0, {"name": "ball", "material": "en3a",

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mrvalve.design import config_hash
+from mrvalve.design.model import config_hash
 from mrvalve.io.store import KEY_CHARS, KeyedStore, atomic_write, atomic_write_bytes, hash_key, key_of, savez
 
 SIZE = 256 * 1024  # bytes per stored file: large enough that a write takes several system calls

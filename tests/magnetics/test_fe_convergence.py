@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 import shipped
 
-from mrvalve.design import with_currents
-from mrvalve.io.config import load_design
+from mrvalve.design.model import with_currents
+from mrvalve.design.parser import load_design
 from mrvalve.magnetics.estimate import ASSUMED_ORDER, nested_solutions
 from mrvalve.magnetics.fe import prepare_fe
 

@@ -21,16 +21,16 @@ import shipped
 from femm_fake import AnalyticField, run_script
 from shapely.geometry import LineString
 
-from mrvalve.coil import copper_resistivity
-from mrvalve.design import with_currents
-from mrvalve.errors import MrvalveError
-from mrvalve.io.config import design_from_dict, load_design
+from mrvalve.base.errors import MrvalveError
+from mrvalve.design.model import with_currents
+from mrvalve.design.parser import design_from_dict, load_design
+from mrvalve.design.solve import point_solver, solve_design
 from mrvalve.magnetics import femm
 from mrvalve.magnetics.fd import prepare
 from mrvalve.magnetics.fe import prepare_fe
 from mrvalve.magnetics.fields import b_at, locate
-from mrvalve.materials import MU0
-from mrvalve.solve import point_solver, solve_design
+from mrvalve.materials.library import MU0
+from mrvalve.materials.wires import copper_resistivity
 
 ROOT = shipped.ROOT
 TESTS = shipped.ROOT / "tests"  # where femm_fake.py lives, for the fake executables

@@ -16,17 +16,17 @@ import shipped
 import yaml
 from typer.testing import CliRunner
 
+from mrvalve.base.errors import MrvalveWarning
+from mrvalve.base.units import MM2
 from mrvalve.cli import app
-from mrvalve.errors import MrvalveWarning
-from mrvalve.io.config import design_from_dict, load_design
+from mrvalve.design.parser import design_from_dict, load_design
+from mrvalve.design.solve import point_solver, solve_design
 from mrvalve.magnetics.fd import prepare
 from mrvalve.magnetics.femm import build_problem
 from mrvalve.magnetics.operating_point import FLUX_MARGIN, WIRE_J_LIMIT, steel_flux_doubt, wire_current_doubt
 from mrvalve.magnetics.report import summary
 from mrvalve.magnetics.solution import PartSaturation
-from mrvalve.solve import point_solver, solve_design
 from mrvalve.tables.build import build_table
-from mrvalve.units import MM2
 
 # A pot core (as tests/io/test_config_errors.py's): steel post, fluid gap, steel sleeve, shell and plates.
 POT = {

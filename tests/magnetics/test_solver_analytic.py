@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 import shipped
 
-from mrvalve.io.config import design_from_dict
+from mrvalve.design.parser import design_from_dict
+from mrvalve.design.solve import solve_design
 from mrvalve.magnetics.fd import prepare
 from mrvalve.magnetics.fields import b_at
-from mrvalve.materials import MU0
-from mrvalve.solve import solve_design
+from mrvalve.materials.library import MU0
 
 
 def _explicit(regions, coils, probes, box, materials=None, solver=None):
@@ -27,7 +27,7 @@ def _explicit(regions, coils, probes, box, materials=None, solver=None):
     return design_from_dict(raw)
 
 
-@pytest.mark.filterwarnings("ignore::mrvalve.errors.MrvalveWarning")  # 127 A/mm² in 0.1 mm wire: linear check
+@pytest.mark.filterwarnings("ignore::mrvalve.base.errors.MrvalveWarning")  # 127 A/mm² in 0.1 mm wire: linear check
 def test_long_solenoid_matches_mu0_n_i_over_l():
     """Thick solenoid, 400 mm long, 10–11 mm radius: B inside vs μ0NI/l and the exact finite-length form (1 %)."""
     a, b, length, turns, amps = 10e-3, 11e-3, 0.4, 1000, 1.0
@@ -109,7 +109,7 @@ def test_linear_limit_of_a_nonlinear_material():
     assert tab.flux_linkage[0] == pytest.approx(lin.flux_linkage[0], rel=1e-6)
     assert tab.probe("gap").mean_h == pytest.approx(lin.probe("gap").mean_h, rel=1e-6)
 
-    from mrvalve.materials import load_library
+    from mrvalve.materials.library import load_library
 
     steel = load_library()["steel_1018"]
     mu_initial = 1.0 / (MU0 * float(steel.reluctivity(np.array([0.0]))[0][0]))
@@ -174,7 +174,7 @@ def test_linear_energy_equals_half_sum_lambda_i():
 
 def test_incremental_inductance_matches_finite_difference():
     """dλ/dI from the converged Jacobian equals a central difference of λ(I) on a saturated valve (0.5 %)."""
-    from mrvalve.io.config import load_design
+    from mrvalve.design.parser import load_design
 
     design = load_design(str(shipped.CONFIGS / "original_single_coil.yaml"))
     model = prepare(design.geometry, design.materials, design.settings)
@@ -214,7 +214,7 @@ def test_fe_linear_energy_equals_half_sum_lambda_i():
 
 def test_fe_incremental_inductance_matches_finite_difference():
     """fe: dλ/dI from the converged Jacobian equals a central difference of λ(I) on the saturated valve (0.5 %)."""
-    from mrvalve.io.config import load_design
+    from mrvalve.design.parser import load_design
     from mrvalve.magnetics.fe import prepare_fe
 
     design = load_design(str(shipped.CONFIGS / "original_single_coil.yaml"))

@@ -14,14 +14,14 @@ from scipy.linalg import expm
 from scipy.optimize import brentq
 from scipy.special import jn_zeros
 
-from mrvalve.errors import MrvalveError
+from mrvalve.base.errors import MrvalveError
+from mrvalve.design.parser import design_from_dict
 from mrvalve.evaluation.transient import eddy_current_model, transient_step_response
-from mrvalve.io.config import design_from_dict
-from mrvalve.io.transient_csv import write_csv
+from mrvalve.io.csvtable import write_csv_table
 from mrvalve.magnetics.discretise import eddy_mass
 from mrvalve.magnetics.settings import SolverSettings
 from mrvalve.magnetics.transient import SwitchOff, step_times
-from mrvalve.materials import MU0
+from mrvalve.materials.library import MU0
 
 FLUID = {"yield_stress": {"model": "carlson", "phi": 0.32}}
 
@@ -256,7 +256,7 @@ def test_dual_coil_valve_small_coil_current_is_fast_while_the_field_lags(dual_mo
 @pytest.mark.slow
 def test_csv_and_plot(dual_model, tmp_path):
     run = dual_model.step({"small": 12.0}, 2e-3, steps=20)
-    path = write_csv(run, tmp_path / "transient.csv")
+    path = write_csv_table(tmp_path / "transient.csv", *run.table())
     with path.open() as fh:
         rows = list(csv.reader(fh))
     assert rows[0][:3] == ["t_s", "i_small_A", "i_large_A"] and len(rows) == len(run.t) + 1

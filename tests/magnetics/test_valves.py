@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 import shipped
 
-from mrvalve.io.config import design_from_dict, load_design
+from mrvalve.design.parser import design_from_dict, load_design
+from mrvalve.design.solve import solve_design
 from mrvalve.magnetics.fd import prepare
 from mrvalve.magnetics.settings import SolverSettings
-from mrvalve.solve import solve_design
 
 DUAL = str(shipped.CONFIGS / "dual_coil_051.yaml")
 ORIGINAL = str(shipped.CONFIGS / "original_single_coil.yaml")

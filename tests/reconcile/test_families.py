@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 import shipped
 
+from mrvalve.design.parser import design_from_dict, load_design
 from mrvalve.evaluation.spec import eval_spec
 from mrvalve.hydraulics.rheology import Viscosity
-from mrvalve.io.config import design_from_dict, load_design
 from mrvalve.reconcile.effects import EFFECTS, FAMILIES
 from mrvalve.reconcile.fit import INDISTINGUISHABLE, reconcile_settings, run_reconcile
 from mrvalve.reconcile.forward import Forward

@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 import shipped
 
+from mrvalve.base.risetime import LEVELS, first_crossing
+from mrvalve.design.parser import design_from_dict, load_design
 from mrvalve.evaluation.spec import eval_spec
-from mrvalve.io.config import design_from_dict, load_design
 from mrvalve.reconcile import eddy
 from mrvalve.reconcile import forward as forward_module
 from mrvalve.reconcile.forward import Forward, _drop_at, _flow_curve
 from mrvalve.reconcile.measured import CurrentStep, FieldCurve, FlowCurve
-from mrvalve.risetime import LEVELS, first_crossing
 
 ORIGINAL = str(shipped.CONFIGS / "original_single_coil.yaml")
 DUAL = str(shipped.CONFIGS / "dual_coil_051.yaml")

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mrvalve.errors import MrvalveError
+from mrvalve.base.errors import MrvalveError
 from mrvalve.reconcile.measured import (
     CurrentStep,
     DataError,

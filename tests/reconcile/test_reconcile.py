@@ -19,8 +19,8 @@ import yaml
 from typer.testing import CliRunner
 
 from mrvalve.cli import app
+from mrvalve.design.parser import design_from_dict, load_design
 from mrvalve.evaluation.spec import eval_spec
-from mrvalve.io.config import design_from_dict, load_design
 from mrvalve.reconcile.effects import EFFECTS, saturating_bh
 from mrvalve.reconcile.fit import reconcile_settings, run_reconcile
 from mrvalve.reconcile.measured import write_measurement

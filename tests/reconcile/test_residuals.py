@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import shipped
 
+from mrvalve.design.parser import load_design
 from mrvalve.evaluation.evaluate import evaluate
-from mrvalve.io.config import load_design
 from mrvalve.reconcile.forward import Forward
 from mrvalve.reconcile.measured import CurrentStep, FlowCurve
 from mrvalve.reconcile.residuals import (

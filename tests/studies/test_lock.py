@@ -17,7 +17,7 @@ import pytest
 import shipped
 import yaml
 
-from mrvalve.errors import MrvalveError, MrvalveWarning
+from mrvalve.base.errors import MrvalveError, MrvalveWarning
 from mrvalve.io.files import LOCK_NAME, folder_lock
 from mrvalve.studies.optimise import run_optimisation
 from mrvalve.studies.sweep import run_sweep

@@ -30,8 +30,8 @@ import shipped
 import yaml
 from fresh import in_fresh_process, optimisation_with_calls
 
-from mrvalve.errors import ConfigError
-from mrvalve.io.config import load_design
+from mrvalve.base.errors import ConfigError
+from mrvalve.design.parser import load_design
 from mrvalve.plots.optimise import write_optimisation_figures
 from mrvalve.studies.optimise import (
     coils_for,
@@ -246,7 +246,7 @@ def test_more_coils_replicate_the_last_one_and_templates_replace_them():
 def test_table_axes_span_each_designs_currents():
     raw = dual_raw()
     raw["coils"][0]["turns"] = 60  # a fast, strong control coil drives the large one backwards
-    from mrvalve.io.config import design_from_dict
+    from mrvalve.design.parser import design_from_dict
 
     design = design_from_dict(raw)
     axes = table_currents(raw, design)

@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 from mrvalve.case import case_from_dict
+from mrvalve.design.parser import design_from_dict
 from mrvalve.evaluation.scoring import scored_axes, scored_spec
 from mrvalve.evaluation.spec import CoilState, Requirement, eval_spec
-from mrvalve.io.config import design_from_dict
 from mrvalve.studies.optimise.search import score_only
 from mrvalve.studies.optimise.study import design_config, load_study
 from mrvalve.studies.point import _scored_parts, evaluate_point

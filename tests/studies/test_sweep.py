@@ -18,10 +18,10 @@ import shipped
 import yaml
 from fresh import in_fresh_process, sweep_with_calls
 
-from mrvalve.errors import ConfigError, MrvalveError
+from mrvalve.base.errors import ConfigError, MrvalveError
+from mrvalve.design.parser import load_design
 from mrvalve.evaluation.evaluate import evaluate
 from mrvalve.evaluation.report import evaluation_summary
-from mrvalve.io.config import load_design
 from mrvalve.io.yamlsource import parse_yaml
 from mrvalve.plots.sweep import sweep_plot
 from mrvalve.studies.sweep import pareto_front, run_sweep, select_best

@@ -14,7 +14,7 @@ import pytest
 import shipped
 import yaml
 
-from mrvalve.errors import ConfigError
+from mrvalve.base.errors import ConfigError
 from mrvalve.studies.optimise import load_study
 from mrvalve.studies.optimise.result import constraint_rows, with_constraints
 from mrvalve.studies.optimise.spec import Constraint

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import shipped
 
-from mrvalve.io.config import load_design
+from mrvalve.design.parser import load_design
 
 
 @pytest.fixture(scope="session")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from mrvalve.errors import MrvalveError
+from mrvalve.base.errors import MrvalveError
 from mrvalve.system import comfort
 
 NOMINAL = [0.5, 0.63, 0.8, 1, 1.25, 1.6, 2, 2.5, 3.15, 4, 5, 6.3, 8, 10, 12.5, 16, 20, 25, 31.5, 40, 50, 63, 80]

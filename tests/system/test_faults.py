@@ -14,7 +14,7 @@ import yaml
 from typer.testing import CliRunner
 
 from mrvalve.cli import app
-from mrvalve.io.config import load_design
+from mrvalve.design.parser import load_design
 from mrvalve.system.spec import implausible, system_spec
 
 MR4S4 = str(shipped.MR4S4)

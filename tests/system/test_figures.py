@@ -9,10 +9,10 @@ import pytest
 import shipped
 import yaml
 
+from mrvalve.base.errors import ConfigError
 from mrvalve.case import case_of
-from mrvalve.errors import ConfigError
+from mrvalve.design.parser import design_from_dict, load_design
 from mrvalve.evaluation.figures import RIDE_QUANTITIES, is_figure, parse_column
-from mrvalve.io.config import design_from_dict, load_design
 from mrvalve.io.yamlsource import parse_yaml
 from mrvalve.system import figures as system_figures
 from mrvalve.system.figures import system_columns

@@ -20,9 +20,9 @@ import numpy as np
 import pytest
 import shipped
 
+from mrvalve.design.parser import design_from_dict, load_design
 from mrvalve.evaluation.gap import gap_annulus, pressure_drop_for
 from mrvalve.evaluation.spec import eval_spec
-from mrvalve.io.config import design_from_dict, load_design
 from mrvalve.system.settings import named_setting, operating_currents
 from mrvalve.system.spec import system_spec
 from mrvalve.system.strut import characterise, force_velocity, strut_valve_map

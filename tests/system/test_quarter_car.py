@@ -10,8 +10,8 @@ import pytest
 import shipped
 from ride_doubles import LinearStrut, _random, _Road, _sine
 
+from mrvalve.design.parser import load_design
 from mrvalve.evaluation.spec import eval_spec
-from mrvalve.io.config import load_design
 from mrvalve.system.control import Skyhook, lag_factor, skyhook_force, valve_lag
 from mrvalve.system.quarter_car import DEFAULT_TOLERANCE, ride
 from mrvalve.system.quarter_car import quarter_car_for as run
@@ -132,8 +132,8 @@ def test_the_valve_lag_is_the_evaluators(world):
 @pytest.mark.slow  # the eddy-current evaluation of every step: about 20 s
 def test_the_transient_valve_lag_is_the_eddy_current_evaluators(world):
     """With response.model: transient the lag is evaluate's field-ΔP t63 from the eddy-current solver."""
+    from mrvalve.design.parser import design_from_dict
     from mrvalve.evaluation.evaluate import evaluate
-    from mrvalve.io.config import design_from_dict
 
     design, table, _ = world
     raw = {**design.raw, "response": {"model": "transient"}}
@@ -158,7 +158,7 @@ def test_skyhook_currents_stay_within_the_supply(world):
 
 
 def test_the_ride_api_and_its_errors(world):
-    from mrvalve.errors import ConfigError
+    from mrvalve.base.errors import ConfigError
     from mrvalve.system.quarter_car import ride_figures, ride_for
 
     design, table, sys_ = world

@@ -13,8 +13,8 @@ import dataclasses
 import pytest
 import shipped
 
+from mrvalve.design.parser import load_design
 from mrvalve.evaluation.spec import eval_spec
-from mrvalve.io.config import load_design
 from mrvalve.system.quarter_car import (
     CONVERGED_FIGURES,
     DEFAULT_TOLERANCE,

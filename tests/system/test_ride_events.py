@@ -19,8 +19,8 @@ import shipped
 from ride_doubles import LinearStrut, _random, _Road
 from scipy.optimize import brentq
 
+from mrvalve.design.parser import load_design
 from mrvalve.evaluation.spec import eval_spec
-from mrvalve.io.config import load_design
 from mrvalve.system.quarter_car import STICK, quarter_car_for, ride, ride_figures
 from mrvalve.system.settings import named_setting
 from mrvalve.system.spec import GRAVITY, VehicleSpec, system_spec

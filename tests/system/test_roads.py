@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from mrvalve.errors import MrvalveError, MrvalveWarning
+from mrvalve.base.errors import MrvalveError, MrvalveWarning
 from mrvalve.system import roads
 from mrvalve.system.roads import Road
 

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import shipped
 
-from mrvalve.errors import ConfigError
+from mrvalve.base.errors import ConfigError
+from mrvalve.design.parser import design_from_dict
 from mrvalve.evaluation.spec import eval_spec
-from mrvalve.io.config import design_from_dict
 from mrvalve.system.settings import SETTING_NAMES, TABLE_6_1, explicit_setting, named_setting, operating_currents
 from mrvalve.system.spec import GRAVITY, system_spec
 from mrvalve.system.strut import Strut, characterise, force_velocity, gas_force, run_triangle, strut_valve_map

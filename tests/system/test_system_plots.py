@@ -7,9 +7,9 @@ import pytest
 import shipped
 from ride_doubles import LinearStrut
 
-from mrvalve.errors import MrvalveError
+from mrvalve.base.errors import MrvalveError
+from mrvalve.design.parser import load_design
 from mrvalve.evaluation.spec import eval_spec
-from mrvalve.io.config import load_design
 from mrvalve.plots.system import _ride_panels, ride_comparison_plot, ride_plots, setting_group, strut_plots
 from mrvalve.system.quarter_car import ride, ride_figures, ride_for
 from mrvalve.system.roads import iso8608_road

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 import shipped
 
+from mrvalve.design.parser import load_design
 from mrvalve.evaluation.evaluate import evaluate
 from mrvalve.evaluation.gap import gap_annulus, pressure_drop_for
 from mrvalve.evaluation.spec import eval_spec
-from mrvalve.io.config import load_design
 from mrvalve.system.settings import operating_currents
 from mrvalve.system.spec import system_spec
 from mrvalve.system.valve_flow import valve_map

@@ -13,7 +13,7 @@ import scipy.sparse.linalg as spla
 import shipped
 import yaml
 
-from mrvalve.io.config import design_from_dict
+from mrvalve.design.parser import design_from_dict
 from mrvalve.magnetics.fd import FdModel, prepare
 from mrvalve.magnetics.newton import EnergyState, jacobian
 from mrvalve.magnetics.settings import SolverSettings

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import shipped
 
-from mrvalve.design import config_hash
-from mrvalve.io.config import load_design
+from mrvalve.design.model import config_hash
+from mrvalve.design.parser import load_design
 from mrvalve.tables.grid import current_axes, span_axis
 from mrvalve.tables.key import field_hash, table_key
 from mrvalve.tables.store import cache_folder

@@ -11,9 +11,9 @@ import shipped
 import yaml
 from typer.testing import CliRunner
 
+from mrvalve.base.errors import MrvalveError
 from mrvalve.cli import app
-from mrvalve.errors import MrvalveError
-from mrvalve.io.config import design_from_dict, load_design
+from mrvalve.design.parser import design_from_dict, load_design
 from mrvalve.magnetics.fd import prepare
 from mrvalve.tables.build import build_table, serpentine
 from mrvalve.tables.grid import current_axes

@@ -13,10 +13,10 @@ from importlib import resources
 
 import numpy as np
 
-from ...errors import MrvalveError
+from ...base.errors import MrvalveError
+from ...base.version import __version__
 from ...geometry.model import Geometry
-from ...materials import Material
-from ...version import __version__
+from ...materials.library import Material
 from ..grid import GridSettings
 from .problem import FemmOptions, FemmProblem, build_problem
 

@@ -31,11 +31,11 @@ import shapely
 from shapely.geometry import LineString, Polygon, box
 from shapely.ops import polylabel
 
-from ...coil import copper_resistivity
-from ...errors import MrvalveError
+from ...base.errors import MrvalveError
+from ...base.units import MU0
 from ...geometry.model import Geometry, Probe
-from ...materials import Material
-from ...units import MU0
+from ...materials.library import Material
+from ...materials.wires import copper_resistivity
 from ..grid import GridSettings
 
 MM = 1e-3

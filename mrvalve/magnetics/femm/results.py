@@ -11,9 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...errors import MrvalveError
+from ...base.errors import MrvalveError
 from ...geometry.model import Geometry, Probe
-from ...materials import Material
+from ...materials.library import Material
 from ..fields import part_saturation
 from ..solution import FieldSolution, PartSaturation, ProbeResult, SegmentResult, SolverInfo
 from .problem import MM

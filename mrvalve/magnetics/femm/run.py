@@ -15,9 +15,9 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from ...errors import MrvalveError
+from ...base.errors import MrvalveError
 from ...geometry.model import Geometry
-from ...materials import Material
+from ...materials.library import Material
 from ..grid import GridSettings
 from ..solution import FieldSolution
 from .lua import render_lua

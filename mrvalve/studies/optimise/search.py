@@ -36,8 +36,8 @@ from typing import Any
 
 import numpy as np
 
+from ...base.errors import ConfigError
 from ...case import case_from_dict
-from ...errors import ConfigError
 from ...evaluation.figures import requirement_margins
 from ...io.files import folder_lock
 from ..parallel import check_count, check_jobs, parallel_map

@@ -10,8 +10,8 @@ from typing import Any
 
 import numpy as np
 
-from ...errors import ConfigError, MrvalveError
-from ...io.config import design_from_dict
+from ...base.errors import ConfigError, MrvalveError
+from ...design.parser import design_from_dict
 from ...io.keypath import get_key
 from ...io.yamlsource import Section, load_yaml
 from ..parallel import check_count

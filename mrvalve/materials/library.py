@@ -7,7 +7,7 @@ Nonlinear curves
 ----------------
 B(H) is a monotone piecewise-cubic Hermite curve through the given points, with the
 interior slopes of scipy's ``PchipInterpolator`` (Fritsch-Carlson/Butland), computed by
-`mrvalve.hermite`, which equals scipy bit for bit without importing scipy.interpolate.  Two
+`mrvalve.base.hermite`, which equals scipy bit for bit without importing scipy.interpolate.  Two
 end slopes are set by rule rather than by PCHIP's one-sided formula:
 
 * at H = 0 the slope is at least half the secant slope of the first segment (PCHIP's
@@ -52,9 +52,9 @@ import numpy as np
 import yaml
 from numpy.typing import ArrayLike
 
-from .errors import MrvalveWarning
-from .hermite import HermiteCurve, pchip_slopes
-from .units import MU0
+from ..base.errors import MrvalveWarning
+from ..base.hermite import HermiteCurve, pchip_slopes
+from ..base.units import MU0
 
 KINDS: tuple[str, ...] = ("steel", "fluid", "nonmagnetic", "air")
 

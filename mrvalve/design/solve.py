@@ -20,11 +20,11 @@ from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
 
-from .design import Design, with_currents
-from .errors import ConfigError, MrvalveError, MrvalveWarning
-from .magnetics.operating_point import doubts
-from .magnetics.settings import BACKENDS
-from .magnetics.solution import DiscretisationError, FieldSolution
+from ..base.errors import ConfigError, MrvalveError, MrvalveWarning
+from ..magnetics.operating_point import doubts
+from ..magnetics.settings import BACKENDS
+from ..magnetics.solution import DiscretisationError, FieldSolution
+from .model import Design, with_currents
 
 
 def point_solver(design: Design, backend: str | None = None, check: bool = False):
@@ -54,7 +54,7 @@ def _backend_solver(design: Design, backend: str | None):
     if backend not in BACKENDS:
         raise MrvalveError(f"unknown backend {backend!r}; available: {', '.join(BACKENDS)}")
     if backend == "femm":
-        from .magnetics.femm import find_femm, solve_femm
+        from ..magnetics.femm import find_femm, solve_femm
 
         install = find_femm()  # fails here, before any work, when no FEMM is found
 
@@ -65,7 +65,7 @@ def _backend_solver(design: Design, backend: str | None):
         return femm_point
     with _sized(design):
         if backend == "fd":
-            from .magnetics.fd import prepare
+            from ..magnetics.fd import prepare
 
             return prepare(design.geometry, design.materials, design.settings).solve
         return fe_model(design).solve
@@ -83,14 +83,14 @@ def _sized(design: Design) -> Iterator[None]:
     except ConfigError as exc:
         if exc.key not in SIZE_LIMITS or exc.where:
             raise
-        from .io.config import oversize_key
+        from .parser import oversize_key
 
         raise _at(design, *oversize_key(design, exc.key, exc.message)) from None
 
 
 def _at(design: Design, key: str, message: str) -> ConfigError:
     """ConfigError at `key`, with its file:line when the design's source is a readable config file."""
-    from .io.yamlsource import load_yaml
+    from ..io.yamlsource import load_yaml
 
     where = design.source
     try:
@@ -103,8 +103,8 @@ def _at(design: Design, key: str, message: str) -> ConfigError:
 
 def fe_model(design: Design):
     """The design's `FeModel`: its default mesh, or one refined to `solver.tolerance` at the operating currents."""
-    from .magnetics.estimate import adapt
-    from .magnetics.fe import prepare_fe
+    from ..magnetics.estimate import adapt
+    from ..magnetics.fe import prepare_fe
 
     with _sized(design):
         model = prepare_fe(design.geometry, design.materials, design.settings)
@@ -116,7 +116,7 @@ def fe_model(design: Design):
 
 def estimate_at(design: Design, currents) -> DiscretisationError:
     """The fe backend's estimated discretisation error at `currents` (A, coil order), whatever the config's backend."""
-    from .magnetics.estimate import estimate_error
+    from ..magnetics.estimate import estimate_error
 
     model = fe_model(design)
     return estimate_error(model, model.solve(currents))[0]
@@ -142,7 +142,7 @@ def solve_design(
     amps = with_currents(design, currents or {})
     if (backend or design.settings.backend) != "fe" or not estimate:
         return point_solver(design, backend, check=True)(amps, None)
-    from .magnetics.estimate import estimate_error
+    from ..magnetics.estimate import estimate_error
 
     model = fe_model(design)
     solution = model.solve(amps)

@@ -17,9 +17,9 @@ from __future__ import annotations
 
 from shapely.geometry import Polygon, box
 
+from ..base.units import MM
 from ..geometry.outline import OutlineError, Vertex, build_outline
-from ..units import MM
-from .yamlsource import Section
+from ..io.yamlsource import Section
 
 _AT_KEYS = ("at", "fillet", "chamfer")
 _ARC_KEYS = ("arc_to", "radius", "large", "clockwise", "fillet", "chamfer")

@@ -17,9 +17,8 @@ import numpy as np
 import shapely
 from shapely.geometry import box
 
-from .. import coil as wires
-from ..design import Design, config_hash, magnetics_hash
-from ..errors import ConfigError, MrvalveWarning
+from ..base.errors import ConfigError, MrvalveWarning
+from ..base.units import MM
 from ..geometry.model import (
     Coil,
     CoilHeating,
@@ -32,15 +31,16 @@ from ..geometry.model import (
     visible_parts,
 )
 from ..geometry.templates import TEMPLATES, CoilNeed
+from ..io import keypath
+from ..io.yamlsource import Section, Source, load_yaml
 from ..magnetics.grid import GridSettings
 from ..magnetics.mesh import MeshSettings
 from ..magnetics.newton import NewtonSettings
 from ..magnetics.settings import BACKENDS, SolverSettings
-from ..materials import Material, load_library, material_from_spec
-from ..units import MM
-from . import keypath
+from ..materials import wires
+from ..materials.library import Material, load_library, material_from_spec
+from .model import Design, config_hash, magnetics_hash
 from .shapes import region_shape
-from .yamlsource import Section, Source, load_yaml
 
 _TOP_KEYS = ("name", "description", "geometry", "coils", "probes", "materials", "solver", "tables", "fluid",
              "hydraulics", "response", "states", "requirements", "sweep", "optimise", "reconcile", "reconciled",

@@ -1,6 +1,6 @@
 """The validated valve, `Design`: the type every stage after the config parser takes.
 
-It lives apart from the YAML parser (`mrvalve.io.config`) so that the stages can name it
+It lives apart from the YAML parser (`mrvalve.design.parser`) so that the stages can name it
 without importing the parser; the config and magnetics hashes that identify a design and
 its lookup table are defined here too.
 """
@@ -13,10 +13,10 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from .errors import ConfigError
-from .geometry.model import Geometry
-from .magnetics.settings import SolverSettings
-from .materials import Material
+from ..base.errors import ConfigError
+from ..geometry.model import Geometry
+from ..magnetics.settings import SolverSettings
+from ..materials.library import Material
 
 
 @dataclass(frozen=True)
