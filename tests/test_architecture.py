@@ -31,7 +31,7 @@ LAYERS = {
     "case": 9,
     "studies": 10, "reconcile": 10,
     "plots": 11,
-    "cli": 12, "console": 12, "__main__": 12,
+    "cli": 12, "__main__": 12,
 }
 APART = {("studies", "reconcile"), ("reconcile", "studies")}
 

@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 
 from mrvalve.base.errors import MrvalveError
 from mrvalve.cli import app
-from mrvalve.console import PlainProgress, PlainStatus
+from mrvalve.cli.console import PlainProgress, PlainStatus
 from mrvalve.io.outputs import figure_path, write_or_rescue
 
 SWEEP = str(CONFIGS / "sweeps" / "dual_coil_gap_turns.yaml")

@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 
 from ..base.units import BAR
+from ..magnetics.transient import TransientResult
 from .evaluate import Evaluation
 from .figures import step_quantities
 from .stepmodel import TRANSIENT_DURATION
@@ -97,4 +98,43 @@ def evaluation_text(data: dict[str, Any]) -> str:
                          f" {r['margin']:+7.1%}")
     lines.append("")
     lines.append(f"feasible: {'yes' if data['feasible'] else 'no'}   score (smallest margin): {data['score']:+.3f}")
+    return "\n".join(lines)
+
+
+# -- transient runs (mrvalve transient) ---------------------------------------------------------------
+def _ms(value: float) -> float | None:
+    """Seconds to ms; nan (a level not reached in the run) to None."""
+    return None if value != value else value * 1e3
+
+
+def transient_summary(result: TransientResult, voltages: dict[str, float]) -> dict[str, Any]:
+    """The figures of a transient run (`mrvalve transient --json`): times in ms, fields in kA/m."""
+    return {
+        "valve": result.valve,
+        "voltages_V": voltages,
+        "times_ms": {k: [_ms(v) for v in pair] for k, pair in result.times.items()},
+        "off_times_ms": {k: [_ms(v) for v in pair] for k, pair in result.off_times.items()},
+        "L_over_R_ms": {k: v * 1e3 for k, v in result.l_over_r.items()},
+        "steady_currents_A": dict(zip(result.coil_names, map(float, result.steady_currents), strict=True)),
+        "steady_gap_H_kApm": result.steady_gap_h / 1e3,
+        "energy_imbalance": result.energy.imbalance,
+        "steps": result.steps,
+        "newton_iterations": result.newton_iterations,
+        "wall_time_s": result.wall_time,
+    }
+
+
+def transient_text(result: TransientResult, data: dict[str, Any], duration: float) -> str:
+    """`transient_summary` as the text `mrvalve transient` prints; `duration` is the run's length (s)."""
+    drives = ", ".join(f"{k} at {v:g} V" for k, v in data["voltages_V"].items())
+    lines = [f"{result.valve}: switch-on of {drives}, {result.steps} steps in {result.wall_time:.1f} s"]
+    missed = False
+    for key, (t63, t95) in data["times_ms"].items():
+        fmt = [("—*" if v is None else f"{v:.2f}") for v in (t63, t95)]
+        missed |= None in (t63, t95)
+        lines.append(f"  {key:<16} t63 {fmt[0]:>9} ms   t95 {fmt[1]:>9} ms")
+    if missed:
+        lines.append(f"  * not reached within the {duration * 1e3:g} ms run; give a longer --duration")
+    lines += [f"  static L/R of {coil}: {lr:.2f} ms" for coil, lr in data["L_over_R_ms"].items()]
+    lines.append(f"  energy balance: {data['energy_imbalance']:.1e} of the source energy")
     return "\n".join(lines)
