@@ -1,4 +1,5 @@
-"""The shipped configs' machine-readable outputs, recorded so a refactoring can prove it changed no behaviour.
+"""The shipped configs' and the thesis examples' machine-readable outputs, recorded so a refactoring can
+prove it changed no behaviour.
 
 `python tests/golden_outputs.py` rewrites tests/golden/ from the current code. Run it only when a change of
 output is intended, and say why in the commit. `tests/test_golden_outputs.py` compares against the record.
@@ -62,10 +63,23 @@ def sweep_csv() -> str:
     return out.getvalue()
 
 
+RECONCILE = ("configs/original_single_coil.yaml", "examples/thesis/original_12V_current.csv",
+             "examples/thesis/original_6V_current.csv")
+RUN_KEYS = ("seconds", "written")  # the run's wall time and the files it wrote (a temporary folder)
+
+
+def reconcile_json() -> str:
+    """`reconcile --json --no-plot` on the thesis' two step records of the original valve, without RUN_KEYS."""
+    with tempfile.TemporaryDirectory() as folder:
+        data = json.loads(mrvalve("reconcile", *RECONCILE, "--json", "--no-plot", "--out", folder))
+    return json.dumps({k: v for k, v in data.items() if k not in RUN_KEYS}, indent=1) + "\n"
+
+
 def outputs() -> dict[str, Callable[[], str]]:
     """Golden file name → the function that produces its text today."""
     named = {f"evaluate_{n}.json": (lambda n=n: evaluate_json(n)) for n in DESIGNS}
-    return {**named, "strut_mr4s4.json": strut_json, "sweep_dual_coil_gap_turns.csv": sweep_csv}
+    return {**named, "strut_mr4s4.json": strut_json, "sweep_dual_coil_gap_turns.csv": sweep_csv,
+            "reconcile_thesis_original.json": reconcile_json}
 
 
 def same(recorded, produced, where: str = "") -> list[str]:

@@ -1,5 +1,6 @@
-"""No behaviour change: the shipped configs' `evaluate --json`, `strut --json` and `sweep.csv` agree with the
-record in tests/golden/ (floats within 1e-9 relative, everything else exactly; timings are left out).
+"""No behaviour change: the shipped configs' `evaluate --json`, `strut --json` and `sweep.csv`, and
+`reconcile --json` on the thesis' records of the original valve, agree with the record in tests/golden/
+(floats within 1e-9 relative, everything else exactly; timings and written paths are left out).
 
 A refactoring must keep these green. An intended change of output rewrites the record with
 `python tests/golden_outputs.py`, and its commit says why.
@@ -26,6 +27,11 @@ def test_evaluate_json_is_unchanged(name):
 @pytest.mark.slow
 def test_strut_json_is_unchanged():
     _check("strut_mr4s4.json")
+
+
+@pytest.mark.slow
+def test_reconcile_json_is_unchanged():
+    _check("reconcile_thesis_original.json")
 
 
 @pytest.mark.slow
