@@ -179,3 +179,23 @@ def test_every_subpackage_says_what_it_exports():
             assert sorted(package.__all__) == sorted(package._WHERE), package.__name__
         for name in package.__all__:
             assert getattr(package, name) is not None, f"{package.__name__}.{name}"
+
+
+def _modules_using(predicate) -> set[str]:
+    """The package modules whose syntax tree has a node for which `predicate(node)` holds."""
+    return {_module_name(p) for p in sorted(PACKAGE.rglob("*.py"))
+            if any(predicate(node) for node in ast.walk(ast.parse(p.read_text())))}
+
+
+def test_one_home_for_csv_files_and_for_saving_figures():
+    """The `csv` module is used in io/ only (io/csvtable.py: one reader, one writer), and `savefig` is called in
+    the one save path, `plots.figure.finish_figure` (one dpi, one layout)."""
+    def imports_csv(node) -> bool:
+        return (isinstance(node, ast.Import) and any(a.name == "csv" for a in node.names)) or (
+            isinstance(node, ast.ImportFrom) and node.module == "csv")
+
+    def saves_figure(node) -> bool:
+        return isinstance(node, ast.Attribute) and node.attr == "savefig"
+
+    assert {m for m in _modules_using(imports_csv) if not m.startswith("mrvalve.io.")} == set()
+    assert _modules_using(saves_figure) == {"mrvalve.plots.figure"}

@@ -12,12 +12,13 @@ so that a mistake found later names ``file:line: column N (name): ...``.
 from __future__ import annotations
 
 import csv
+import io
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..base.errors import MrvalveError
-from .store import atomic_write
+from .store import atomic_write_text
 
 DELIMITERS = (",", ";", "\t")  # in order of preference, as the header shows them
 
@@ -119,12 +120,26 @@ def _cells(shown: str, line: int, text: str, delim: str) -> tuple[str, ...]:
         raise CsvError(f"{shown}:{line}: the line is not valid CSV ({exc}); check its quotes", shown, line) from None
 
 
-def write_csv_table(path: str | Path, header: Sequence[str], rows: Iterable[Sequence[float]]) -> Path:
-    """Write a numeric table as CSV (10 significant digits), atomically: a reader sees the old file or the new."""
-    def write(tmp: Path) -> None:
-        with tmp.open("w", newline="", encoding="utf-8") as fh:
-            writer = csv.writer(fh)
-            writer.writerow(header)
-            writer.writerows([f"{float(v):.10g}" for v in row] for row in rows)
+def csv_text(header: Sequence[str], rows: Iterable[Sequence[object]], newline: str = "\r\n") -> str:
+    """The CSV text of a header and rows of cells (each written as `str` gives it; quoted where needed)."""
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator=newline)
+    writer.writerow(header)
+    writer.writerows(rows)
+    return buf.getvalue()
 
-    return atomic_write(path, write)
+
+def write_rows(path: str | Path, header: Sequence[str], rows: Iterable[Sequence[object]],
+               newline: str = "\r\n") -> Path:
+    """Write a CSV file of cells atomically: a reader sees the old file or the new one, never a part."""
+    return atomic_write_text(path, csv_text(header, rows, newline))
+
+
+def write_csv_table(path: str | Path, header: Sequence[str], rows: Iterable[Sequence[float]]) -> Path:
+    """Write a numeric table as CSV (10 significant digits), atomically (`write_rows`)."""
+    return write_rows(path, header, ([f"{float(v):.10g}" for v in row] for row in rows))
+
+
+def dict_rows(lines: Iterable[str]) -> list[dict[str, str]]:
+    """The rows of CSV lines whose first is the header, as dicts keyed by the header's names."""
+    return list(csv.DictReader(lines))

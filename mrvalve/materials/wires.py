@@ -15,11 +15,12 @@ grade-1 wire (d_bare/d_o = 0.89), to fill = 1.13-1.16 (at the ideal limit) and 0
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass
 from importlib import resources
 from typing import Any
+
+from ..io.csvtable import dict_rows
 
 COPPER_RHO20: float = 1.7241e-8
 """Resistivity of annealed copper at 20 C in ohm*m (IEC 60028, 100 % IACS; docs/data_sources.md §3)."""
@@ -94,7 +95,7 @@ def _read_table(filename: str) -> list[dict[str, str]]:
     """Rows of a packaged CSV table (lines starting with '#' are comments)."""
     text = (resources.files("mrvalve") / "data" / filename).read_text("utf-8")
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.startswith("#")]
-    return list(csv.DictReader(lines))
+    return dict_rows(lines)
 
 
 def _mm(cell: str) -> float | None:

@@ -24,8 +24,6 @@ when known: otherwise reconciliation estimates it from the data) and ``notes``.
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -37,7 +35,7 @@ import numpy as np
 import yaml
 
 from ..io.cells import cell_number
-from ..io.csvtable import CsvError, CsvTable, read_csv_table
+from ..io.csvtable import CsvError, CsvTable, csv_text, read_csv_table
 from ..io.files import atomic_write_text
 
 MIN_ROWS = 3
@@ -767,12 +765,8 @@ def _(m: PressureStep, coils: Sequence[str]) -> Canonical:
 def write_measurement(m: Measurement, path: str | Path, coil_names: Sequence[str]) -> Path:
     """Write `m` as a self-contained canonical CSV (SI units, repr-precision floats) that reads back exactly."""
     header, columns = _canonical(m, tuple(coil_names))
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(header)
-    writer.writerows(zip(*columns, strict=True))
     try:
-        return atomic_write_text(Path(path), buf.getvalue())
+        return atomic_write_text(Path(path), csv_text(header, zip(*columns, strict=True), newline="\n"))
     except OSError as exc:
         raise DataError(f"{path}: cannot be written ({exc.strerror}); check that its folder exists") from None
 

@@ -8,7 +8,6 @@ Figures are in config units: mm, ms, kA/m, bar, W. Margins are relative
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import json
 import math
@@ -18,7 +17,8 @@ from typing import Any
 import yaml
 
 from ...evaluation.figures import parse_column
-from ...io.store import atomic_write, atomic_write_text
+from ...io.csvtable import write_rows
+from ...io.store import atomic_write_text
 from .result import CONVERGED_WITHIN, METHOD_NAMES, OptimisationResult
 from .study import Study, best_config
 
@@ -224,16 +224,12 @@ def _write_history(path: Path, result: OptimisationResult, study: Study) -> Path
                       key=lambda k: (int(parse_column(k).where), k))
     header = ["evaluation", *keys, "feasible", "score", "best_score", *objective_cols, *req_cols, "error"]
 
-    def write(tmp: Path) -> None:
-        with tmp.open("w", newline="", encoding="utf-8") as fh:
-            writer = csv.writer(fh)
-            writer.writerow(header)
-            for (k, best), r in zip(result.history, result.evaluations, strict=True):
-                row = [k, *(r.params.get(key) for key in keys), r.feasible, _cell(r.score), _cell(best)]
-                row += [_cell(r.figures.get(c)) for c in objective_cols + req_cols]
-                writer.writerow(row + [r.error or ""])
-
-    return atomic_write(path, write)
+    rows = []
+    for (k, best), r in zip(result.history, result.evaluations, strict=True):
+        row = [k, *(r.params.get(key) for key in keys), r.feasible, _cell(r.score), _cell(best)]
+        row += [_cell(r.figures.get(c)) for c in objective_cols + req_cols]
+        rows.append(row + [r.error or ""])
+    return write_rows(path, header, rows)
 
 
 def _cell(x: float | None) -> str:
