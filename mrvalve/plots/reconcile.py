@@ -12,7 +12,7 @@ from ..design.parser import design_from_dict
 from ..reconcile.fit import Reconciliation, sensor_readings
 from ..reconcile.forward import Forward
 from ..reconcile.measured import FieldCurve, FlowCurve, Measurement, Static, Step
-from ..reconcile.residuals import HUBER, abscissa, nominal_settings, observed
+from ..reconcile.noise import HUBER, abscissa, nominal_settings, observed
 from .figure import finish_figure, pyplot
 
 DENSE = 300  # model samples per curve

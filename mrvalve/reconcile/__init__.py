@@ -1,4 +1,5 @@
-"""Reconciliation with measured data: rig CSVs, the forward model, residuals, the effect library and the fits."""
+"""Reconciliation with measured data: rig CSVs (measured, records), the forward model, the noise and the
+residuals, the effect library and the fits."""
 
 from __future__ import annotations
 
@@ -8,7 +9,8 @@ from ..base.exports import lazy_exports
 
 _WHERE = {  # public name → the module of this package that defines it
     "run_reconcile": "fit", "Reconciliation": "fit", "reconcile_settings": "fit", "Settings": "fit",
-    "read_measurements": "measured", "read_measurement": "measured", "write_measurement": "measured",
+    "read_measurements": "measured", "read_measurement": "measured",
+    "write_measurement": "records", "describe": "records",
     "FlowCurve": "measured", "CurrentStep": "measured", "PressureStep": "measured", "FieldCurve": "measured",
     "DataError": "measured",
     "EFFECTS": "effects", "FAMILIES": "effects",
@@ -20,6 +22,7 @@ __all__ = [  # = the keys of _WHERE (tests/test_architecture.py checks)
     "campaign", "CurrentStep", "DataError", "diagnose", "EFFECTS", "FAMILIES", "FieldCurve", "FlowCurve",
     "PressureStep", "read_measurement", "read_measurements", "reconcile_settings", "reconciled_config",
     "Reconciliation", "report_text", "run_reconcile", "Settings", "summary", "synthesise", "write_measurement",
+    "describe",
 ]
 __getattr__, __dir__ = lazy_exports(__name__, _WHERE)
 
@@ -35,7 +38,7 @@ if TYPE_CHECKING:  # for type checkers and IDEs; at run time each name loads on 
         PressureStep,
         read_measurement,
         read_measurements,
-        write_measurement,
     )
+    from .records import describe, write_measurement
     from .report import reconciled_config, report_text, summary
     from .synthetic import campaign, synthesise

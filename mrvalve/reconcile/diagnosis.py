@@ -29,7 +29,7 @@ import numpy as np
 from scipy import stats
 
 from .measured import CurrentStep, FieldCurve, FlowCurve, Measurement, PressureStep, Step
-from .residuals import Noise, nominal_settings, observed
+from .noise import Noise, nominal_settings, observed
 
 UNIT_SLIP = 30.0  # a ratio beyond this (or below its inverse) is a unit, not physics
 SMALL_RATIO = 0.02  # level ratios closer to 1 than this are not quoted

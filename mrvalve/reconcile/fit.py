@@ -63,17 +63,8 @@ from .effects import EFFECTS, FAMILIES, STEPS, Parameter
 from .effects import sensor_readings as effects_sensor_readings
 from .forward import Forward
 from .measured import Measurement
-from .residuals import (
-    HUBER,
-    Noise,
-    abscissa,
-    gap,
-    noise_model,
-    observed,
-    robust_residuals,
-    series_correlation,
-    systematic_regions,
-)
+from .noise import HUBER, Noise, abscissa, noise_model, observed, series_correlation
+from .residuals import gap, robust_residuals, systematic_regions
 from .results import PRACTICAL_NOISE, PRACTICAL_SIGNAL, Candidate, DatasetFit, ModelFit, Round, Size
 
 SIGNIFICANCE = 10.0  # ΔBIC needed to name an effect

@@ -27,7 +27,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from functools import singledispatch
 from pathlib import Path
 from typing import ClassVar
 
@@ -35,8 +34,7 @@ import numpy as np
 import yaml
 
 from ..io.cells import cell_number
-from ..io.csvtable import CsvError, CsvTable, csv_text, read_csv_table
-from ..io.files import atomic_write_text
+from ..io.csvtable import CsvError, CsvTable, read_csv_table
 
 MIN_ROWS = 3
 
@@ -266,13 +264,13 @@ def _read_table(path: str | Path) -> _Table:
 # --- the header --------------------------------------------------------------------------------
 
 
-def _coil_list(coils: Sequence[str]) -> str:
+def coil_list(coils: Sequence[str]) -> str:
     return ", ".join(coils) if coils else "none (no coils are defined)"
 
 
 def _accepted(coils: Sequence[str]) -> str:
     plain = [f"{q}_{u}" for q, (_, units) in _UNITS.items() for u in units]
-    return f"{', '.join(plain)}, coil, I_<coil>[_A|_mA] or V_<coil>[_V], with <coil> one of {_coil_list(coils)}"
+    return f"{', '.join(plain)}, coil, I_<coil>[_A|_mA] or V_<coil>[_V], with <coil> one of {coil_list(coils)}"
 
 
 def _unit(units: dict[str, tuple[int, int]], written: str) -> str | None:
@@ -297,7 +295,7 @@ def _coil_column(at: str, i: int, name: str, q: str, rest: str, coils: Sequence[
             raise DataError(f"{at}unknown unit {written!r} for {what} (use {_names(q, stem)})")
         return _Column(i, name, q, stem, *units[unit])
     coil = stem if stem and unit is not None else rest
-    raise DataError(f"{at}unknown coil {coil!r}; use one of {_coil_list(coils)} (coil names are case-sensitive)")
+    raise DataError(f"{at}unknown coil {coil!r}; use one of {coil_list(coils)} (coil names are case-sensitive)")
 
 
 def _column(tab: _Table, i: int, name: str, coils: Sequence[str]) -> _Column:
@@ -465,10 +463,10 @@ def _yaml_number(shown: str, key: str, value: object) -> float | None:
     return float(value)
 
 
-def _check_coil(name: str, coils: Sequence[str], where: str) -> None:
+def check_coil(name: str, coils: Sequence[str], where: str) -> None:
     if name not in coils:
         raise DataError(
-            f"{where}: unknown coil {name!r}; use one of {_coil_list(coils)} (coil names are case-sensitive)"
+            f"{where}: unknown coil {name!r}; use one of {coil_list(coils)} (coil names are case-sensitive)"
         )
 
 
@@ -479,7 +477,7 @@ def _yaml_voltages(shown: str, raw: object, coils: Sequence[str]) -> dict[str, f
         raise DataError(f"{shown} (key voltages_V): give a mapping of coil to volts, e.g. {{small: 12}}")
     out: dict[str, float] = {}
     for coil, value in raw.items():
-        _check_coil(str(coil), coils, f"{shown} (key voltages_V)")
+        check_coil(str(coil), coils, f"{shown} (key voltages_V)")
         volts = _yaml_number(shown, f"voltages_V.{coil}", value)
         if volts is None:
             raise DataError(
@@ -501,7 +499,7 @@ def _load_sidecar(csv_path: str, coils: Sequence[str]) -> _Sidecar:
             raise DataError(f"{shown}: unknown key {key!r} in the sidecar; use {', '.join(_SIDECAR_KEYS)}")
     coil = raw.get("coil")
     if coil is not None:
-        _check_coil(coil if isinstance(coil, str) else repr(coil), coils, f"{shown} (key coil)")
+        check_coil(coil if isinstance(coil, str) else repr(coil), coils, f"{shown} (key coil)")
     flow_lps = _yaml_number(shown, "flow_lps", raw.get("flow_lps"))
     if flow_lps is not None and flow_lps < 0:
         raise DataError(f"{shown} (key flow_lps): flow {flow_lps:g} is negative; give its magnitude (≥ 0)")
@@ -553,7 +551,7 @@ def _explicit_coil(tab: _Table, cols: Cols, vals: Vals, side: _Sidecar, coils: S
     col = cols.get(("coil", None))
     if col:
         given = _constant(tab, col, vals[col.key])
-        _check_coil(str(given.value), coils, given.where)
+        check_coil(str(given.value), coils, given.where)
     if side.coil is not None:
         given = _agree("the coil", "", given, _Given(side.coil, side.where("coil")))
     return None if given is None else str(given.value)
@@ -587,7 +585,7 @@ def _inferred_coil(tab: _Table, side: _Sidecar, pairs: list[tuple[str, _Given]],
     reason = f"{' and '.join(stepped)} are stepped" if stepped else "no coil is named and none has a voltage"
     raise DataError(
         f"{tab.path}: cannot tell which coil's current was measured ({reason}); add a 'coil' column or "
-        f"'coil: <name>' to {side.path}, with <name> one of {_coil_list(coils)}"
+        f"'coil: <name>' to {side.path}, with <name> one of {coil_list(coils)}"
     )
 
 
@@ -699,119 +697,3 @@ def read_measurement(path: str | Path, coil_names: Sequence[str]) -> Measurement
 def read_measurements(paths: Sequence[str | Path], coil_names: Sequence[str]) -> tuple[Measurement, ...]:
     """Read several files, in order; the first mistake raises DataError."""
     return tuple(read_measurement(p, coil_names) for p in paths)
-
-
-# --- writing -----------------------------------------------------------------------------------
-
-
-def _fmt(values: np.ndarray) -> list[str]:
-    return [repr(float(x)) for x in values]
-
-
-def _current_columns(m: FlowCurve | FieldCurve, coils: Sequence[str]) -> tuple[list[str], list[list[str]]]:
-    currents = np.asarray(m.currents, dtype=float)
-    if currents.ndim != 2 or currents.shape[1] != len(coils):
-        raise DataError(
-            f"{m.path}: the measurement has currents of shape {currents.shape} but {len(coils)} coil names "
-            f"({_coil_list(coils)}) were given; pass the coil names it was read with"
-        )
-    return [f"I_{c}_A" for c in coils], [_fmt(currents[:, j]) for j in range(len(coils))]
-
-
-def _voltage_columns(m: Step, coils: Sequence[str], n: int) -> tuple[list[str], list[list[str]]]:
-    for c in m.voltages:
-        _check_coil(c, coils, f"{m.path} (voltages)")
-    stepped = [c for c in coils if c in m.voltages]
-    return [f"V_{c}_V" for c in stepped], [[repr(float(m.voltages[c]))] * n for c in stepped]
-
-
-Canonical = tuple[list[str], list[list[str]]]  # header, columns as text
-
-
-@singledispatch
-def _canonical(m: Measurement, coils: Sequence[str]) -> Canonical:
-    """Header and columns (as text, SI units) of the file that reads back as `m`."""
-    raise TypeError(f"not a measurement: {type(m).__name__}")
-
-
-@_canonical.register
-def _(m: FlowCurve, coils: Sequence[str]) -> Canonical:
-    names, currents = _current_columns(m, coils)
-    return ["flow_m3ps", "dp_Pa", *names], [_fmt(m.flow), _fmt(m.dp), *currents]
-
-
-@_canonical.register
-def _(m: FieldCurve, coils: Sequence[str]) -> Canonical:
-    names, currents = _current_columns(m, coils)
-    return [*names, "H_Apm"], [*currents, _fmt(m.h)]
-
-
-@_canonical.register
-def _(m: CurrentStep, coils: Sequence[str]) -> Canonical:
-    _check_coil(m.coil, coils, f"{m.path} (coil)")
-    if m.coil not in m.voltages:
-        raise DataError(f"{m.path}: the voltages do not include the measured coil {m.coil}; add its voltage")
-    names, volts = _voltage_columns(m, coils, len(m.t))
-    return ["t_s", "current_A", "coil", *names], [_fmt(m.t), _fmt(m.current), [m.coil] * len(m.t), *volts]
-
-
-@_canonical.register
-def _(m: PressureStep, coils: Sequence[str]) -> Canonical:
-    names, volts = _voltage_columns(m, coils, len(m.t))
-    flow = [repr(float(m.flow))] * len(m.t)
-    return ["t_s", "dp_Pa", "flow_m3ps", *names], [_fmt(m.t), _fmt(m.dp), flow, *volts]
-
-
-def write_measurement(m: Measurement, path: str | Path, coil_names: Sequence[str]) -> Path:
-    """Write `m` as a self-contained canonical CSV (SI units, repr-precision floats) that reads back exactly."""
-    header, columns = _canonical(m, tuple(coil_names))
-    try:
-        return atomic_write_text(Path(path), csv_text(header, zip(*columns, strict=True), newline="\n"))
-    except OSError as exc:
-        raise DataError(f"{path}: cannot be written ({exc.strerror}); check that its folder exists") from None
-
-
-# --- describing --------------------------------------------------------------------------------
-
-
-def _count(n: int, what: str) -> str:
-    return f"{n} {what}{'' if n == 1 else 's'}"
-
-
-def _span(t: np.ndarray) -> str:
-    return f"{t[0]:g}–{t[-1]:g} s"
-
-
-def _volts(voltages: dict[str, float]) -> str:
-    return ", ".join(f"{c} at {v:g} V" for c, v in voltages.items())
-
-
-@singledispatch
-def describe(m: Measurement) -> str:
-    """One short line saying what `m` holds."""
-    raise TypeError(f"not a measurement: {type(m).__name__}")
-
-
-@describe.register
-def _(m: FlowCurve) -> str:
-    settings = len({tuple(row) for row in np.asarray(m.currents)})
-    return f"ΔP–flow, {_count(settings, 'current setting')}, {_count(len(m.flow), 'point')}"
-
-
-@describe.register
-def _(m: FieldCurve) -> str:
-    top = float(np.abs(m.currents).max()) if np.size(m.currents) else 0.0
-    return f"|H| vs coil currents, {_count(len(m.h), 'point')}, |I| ≤ {top:g} A"
-
-
-@describe.register
-def _(m: CurrentStep) -> str:
-    others = {c: v for c, v in m.voltages.items() if c != m.coil}
-    also = f" (with {_volts(others)})" if others else ""
-    v = m.voltages.get(m.coil, 0.0)
-    return f"current step of coil {m.coil} at {v:g} V{also}, {_count(len(m.t), 'sample')}, {_span(m.t)}"
-
-
-@describe.register
-def _(m: PressureStep) -> str:
-    return f"ΔP step at {m.flow * 1000:g} L/s, {_volts(m.voltages)}, {_count(len(m.t), 'sample')}, {_span(m.t)}"

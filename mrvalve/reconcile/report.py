@@ -12,8 +12,10 @@ import yaml
 from ..io.files import atomic_write_text
 from .effects import EFFECTS
 from .fit import PRACTICAL_NOISE, PRACTICAL_SIGNAL, TIE_SEPARATION, ModelFit, Reconciliation
-from .measured import Measurement, describe
-from .residuals import Gap, observed
+from .measured import Measurement
+from .noise import observed
+from .records import describe
+from .residuals import Gap
 from .results import Candidate, Round
 
 

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..hydraulics.dynamics import first_order_lag
 from .measured import FlowCurve, Measurement, Step
-from .residuals import nominal_settings
+from .noise import nominal_settings
 
 
 def dead_time(m: Measurement, prediction: np.ndarray, delay: float) -> np.ndarray:

@@ -28,8 +28,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from .effects import EFFECTS
-from .measured import Measurement, describe
-from .residuals import Region, observed
+from .measured import Measurement
+from .noise import observed
+from .records import describe
+from .residuals import Region
 from .results import AT_NOISE, PRACTICAL_NOISE, PRACTICAL_SIGNAL, ModelFit, Round
 
 EXPLAINED_SHARE = 0.5  # of the excess misfit gap² − 1 that named effects must remove

@@ -13,7 +13,7 @@ import shipped
 from mrvalve.reconcile.diagnosis import diagnose
 from mrvalve.reconcile.fit import reconcile_settings, run_reconcile
 from mrvalve.reconcile.measured import CurrentStep, FieldCurve, FlowCurve, PressureStep
-from mrvalve.reconcile.residuals import noise_model, observed
+from mrvalve.reconcile.noise import noise_model, observed
 from mrvalve.reconcile.synthetic import campaign, case_design, synthesise
 
 ORIGINAL = str(shipped.CONFIGS / "original_single_coil.yaml")

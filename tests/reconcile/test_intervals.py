@@ -11,7 +11,7 @@ import shipped
 
 from mrvalve.reconcile.fit import reconcile_settings, run_reconcile
 from mrvalve.reconcile.measured import FlowCurve
-from mrvalve.reconcile.residuals import series_correlation
+from mrvalve.reconcile.noise import series_correlation
 from mrvalve.reconcile.synthetic import campaign, case_design, synthesise
 
 ORIGINAL = str(shipped.CONFIGS / "original_single_coil.yaml")

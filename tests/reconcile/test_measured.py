@@ -14,11 +14,10 @@ from mrvalve.reconcile.measured import (
     FieldCurve,
     FlowCurve,
     PressureStep,
-    describe,
     read_measurement,
     read_measurements,
-    write_measurement,
 )
+from mrvalve.reconcile.records import describe, write_measurement
 
 COILS = ("small", "large")
 

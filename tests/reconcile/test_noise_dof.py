@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from mrvalve.reconcile.measured import FlowCurve
-from mrvalve.reconcile.residuals import Z_SYSTEMATIC, Noise, gap_spread, noise_model, systematic_regions, z_limit
+from mrvalve.reconcile.noise import Z_SYSTEMATIC, Noise, noise_model, z_limit
+from mrvalve.reconcile.residuals import gap_spread, systematic_regions
 
 SIGMA = 1e3  # Pa
 

@@ -19,7 +19,8 @@ import yaml
 from typer.testing import CliRunner
 
 from mrvalve.cli import app
-from mrvalve.reconcile.measured import CurrentStep, write_measurement
+from mrvalve.reconcile.measured import CurrentStep
+from mrvalve.reconcile.records import write_measurement
 from mrvalve.reconcile.synthetic import campaign, case_design, synthesise
 
 ORIGINAL = str(shipped.CONFIGS / "original_single_coil.yaml")

@@ -23,7 +23,7 @@ from mrvalve.design.parser import design_from_dict, load_design
 from mrvalve.evaluation.spec import eval_spec
 from mrvalve.reconcile.effects import EFFECTS, saturating_bh
 from mrvalve.reconcile.fit import reconcile_settings, run_reconcile
-from mrvalve.reconcile.measured import write_measurement
+from mrvalve.reconcile.records import write_measurement
 from mrvalve.reconcile.synthetic import (
     HIDDEN_EFFECT_CASES,
     NULL_CASES,

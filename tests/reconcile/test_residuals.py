@@ -10,19 +10,16 @@ from mrvalve.design.parser import load_design
 from mrvalve.evaluation.evaluate import evaluate
 from mrvalve.reconcile.forward import Forward
 from mrvalve.reconcile.measured import CurrentStep, FlowCurve
-from mrvalve.reconcile.residuals import (
+from mrvalve.reconcile.noise import (
     HUBER,
     Noise,
-    _groups,
-    gap,
     measurement_noise,
     noise_level,
     noise_model,
     nominal_settings,
-    robust_residuals,
-    runs_z,
-    systematic_regions,
+    series_groups,
 )
+from mrvalve.reconcile.residuals import gap, robust_residuals, runs_z, systematic_regions
 from mrvalve.tables.store import load_table
 
 T3_CORE = 1.3654  # Gaussian-core scale (Huber M-scale, c = 2.5) of a unit Student-t(3): see residuals.py
@@ -183,7 +180,7 @@ def test_ripple_on_the_logged_current_does_not_split_series():
     """The old grouping made every row its own series: σ fell to the floor (1e-7 of the truth)."""
     exact, sigma = _sweeps(np.random.default_rng(7))
     rippled, _ = _sweeps(np.random.default_rng(7), ripple=True)
-    assert len(_groups(rippled)) == len(_groups(exact)) == 5
+    assert len(series_groups(rippled)) == len(series_groups(exact)) == 5
     assert measurement_noise(rippled) == pytest.approx(measurement_noise(exact), rel=0.05)
     settings, index = nominal_settings(rippled)
     assert settings.shape == (5, 1) and index.shape == (60,)
