@@ -8,9 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io.config import design_from_dict
 from ..reconcile.fit import Reconciliation, sensor_readings
-from ..reconcile.forward import Forward
+from ..reconcile.forward import Forward, build
 from ..reconcile.measured import FieldCurve, FlowCurve, Measurement, Static, Step
 from ..reconcile.residuals import HUBER, abscissa, nominal_settings, observed
 from .figure import finish_figure, pyplot
@@ -26,8 +25,8 @@ def reconcile_plots(rec: Reconciliation, folder: str | Path, cache_dir=None) -> 
     dense = [_dense(m) for m in rec.measurements]
     curves = {}
     for name, fit in (("baseline", rec.baseline), ("reconciled", rec.final)):
-        design = design_from_dict(fit.raw)
-        model = Forward(design, dense, cache_dir).predict(fit.raw)
+        valve = build(fit.raw)
+        model = Forward(valve.design, dense, cache_dir).predict(valve)
         curves[name] = sensor_readings(fit.effects, fit.values, dense, model)
     written = [_measurement_plot(plt, rec, k, dense[k], {n: c[k] for n, c in curves.items()},
                                  folder / f"fit_{Path(m.label).stem}.png")

@@ -42,7 +42,6 @@ the parameter is fitted in log.
 
 from __future__ import annotations
 
-import copy
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -52,16 +51,14 @@ import numpy as np
 from scipy import stats
 from scipy.optimize import least_squares
 
-from ..design import Design, config_hash
+from ..design import Design
 from ..errors import ConfigError, MrvalveError
-from ..evaluation.spec import eval_spec
-from ..io.config import design_from_dict
 from ..io.keypath import get_key, set_key
 from ..io.yamlsource import Section, Source
 from .diagnosis import Finding, diagnose, unit_slips
-from .effects import EFFECTS, FAMILIES, STEPS, Parameter
+from .effects import EFFECTS, FAMILIES, STEPS, Base, Parameter, base_of, config_of, valve_of
 from .effects import sensor_readings as effects_sensor_readings
-from .forward import Forward
+from .forward import Forward, Valve, build, is_transient, with_lumped
 from .measured import Measurement
 from .residuals import (
     HUBER,
@@ -146,7 +143,7 @@ def reconcile_settings(design: Design, max_effects: int | None = None,
         if not bounds[0] < bounds[1]:
             raise sub.error("must be [lower, upper] with lower < upper (config units)", key)
         try:
-            eval_spec(design_from_dict(set_key(design.raw, key, bounds[0])))
+            build(set_key(design.raw, key, bounds[0]))
         except ConfigError as exc:
             raise sub.error(f"cannot be fitted: {exc.key}: {exc.message}", key) from None
         except MrvalveError as exc:
@@ -218,12 +215,12 @@ def reconcile(design: Design, measurements: Sequence[Measurement], settings: Set
     settings = reconcile_settings(design) if settings is None else settings
     say = progress or (lambda text: None)
     forward = Forward(design, measurements, cache_dir)
-    fitter = _Fitter(forward, design, settings.free)
+    fitter = _Fitter(forward, base_of(design), settings.free)
     say("fitting the baseline")
     baseline = fitter.fit(())
     if settings.time_budget is not None:  # the search ends in time for the tests and files after it
         fitter.deadline = started + SEARCH_SHARE * settings.time_budget
-    skipped = _skipped(design, measurements, settings)
+    skipped = _skipped(fitter.base.valve, measurements, settings)
     rounds: list[Round] = []
     current, stopped = baseline, ""
     while len(current.effects) < settings.max_effects:
@@ -306,12 +303,12 @@ def _round(fitter: _Fitter, current: ModelFit, candidates: list[Candidate], sign
     return Round(current, tuple(candidates), best.id, alternatives, negligible, forms if len(forms) > 1 else ())
 
 
-def _skipped(design: Design, measurements: Sequence[Measurement], settings: Settings) -> dict[str, str]:
+def _skipped(valve: Valve, measurements: Sequence[Measurement], settings: Settings) -> dict[str, str]:
     kinds = {m.kind for m in measurements}
     out = {}
     for effect_id in settings.candidates:
         e = EFFECTS[effect_id]
-        reason = e.applies(design)
+        reason = e.applies(valve)
         if reason is None and not e.touches & kinds:
             reason = f"no measurement of a kind it changes ({', '.join(sorted(e.touches))})"
         if reason is not None:
@@ -379,11 +376,13 @@ def _polished(fitter: _Fitter, current: ModelFit, screened: Candidate) -> Candid
 
 # -- fitting -------------------------------------------------------------------------------------
 class _Fitter:
-    """Fits a model (a tuple of effect ids) to the measurements; caches predictions by config."""
+    """Fits a model (a tuple of effect ids) to the measurements; caches valves and predictions by the physics of
+    the model (free values and the values of its effects that are not sensor-side)."""
 
-    def __init__(self, forward: Forward, design: Design, free: tuple[FreeParameter, ...]):
+    def __init__(self, forward: Forward, base: Base, free: tuple[FreeParameter, ...]):
         self.forward = forward
-        self.design = design
+        self.base = base
+        self.design = base.design
         self.free = free
         self.data = [observed(m) for m in forward.measurements]
         self.noise = tuple(noise_model(m) for m in forward.measurements)
@@ -391,6 +390,7 @@ class _Fitter:
         self.order = [np.argsort(abscissa(m), kind="stable") for m in forward.measurements]
         self.signal = [float(np.ptp(y)) or float(np.max(np.abs(y))) or 1.0 for y in self.data]
         self._cache: dict[tuple, dict[int, np.ndarray]] = {}
+        self._valves: dict[tuple, Valve] = {}
         self._reference: ModelFit | None = None
         self.deadline: float | None = None  # time.monotonic() after which a fit stops (OverBudgetError)
 
@@ -399,20 +399,35 @@ class _Fitter:
         return self.deadline is not None and time.monotonic() > self.deadline
 
     def parameters(self, effects: tuple[str, ...]) -> list[tuple[str, Parameter]]:
-        out = [(f.key, f.parameter(self.design.raw)) for f in self.free]
+        out = [(f.key, f.parameter(self.base.raw)) for f in self.free]
         for effect_id in effects:
             out.extend((f"{effect_id}.{p.name}", p) for p in EFFECTS[effect_id].parameters)
         return out
 
     def configured(self, effects: tuple[str, ...], values: dict[str, float]) -> dict:
-        raw = copy.deepcopy(self.design.raw)
-        for f in self.free:
-            raw = set_key(raw, f.key, values[f.key])
-        for effect_id in effects:
-            e = EFFECTS[effect_id]
-            raw = e.configured(raw, _own(e, effect_id, values), self.design)
-        raw.pop("reconcile", None)
-        return raw
+        """The config (mm) of the model: the reconciled config's keys (`config_of`)."""
+        return config_of(self.base, self._switched(effects, values), self._free(values))
+
+    def valve(self, effects: tuple[str, ...], values: dict[str, float]) -> Valve:
+        """The built valve of the model (`valve_of`), cached by `_key`."""
+        key = self._key(effects, values)
+        if key not in self._valves:
+            if len(self._valves) >= MAX_FORWARD_CACHE:
+                self._valves.clear()
+            self._valves[key] = valve_of(self.base, self._switched(effects, values), self._free(values))
+        return self._valves[key]
+
+    def _switched(self, effects: tuple[str, ...], values: dict[str, float]) -> dict[str, dict[str, float]]:
+        return {e: _own(EFFECTS[e], e, values) for e in effects}
+
+    def _free(self, values: dict[str, float]) -> dict[str, float]:
+        return {f.key: values[f.key] for f in self.free}
+
+    def _key(self, effects: tuple[str, ...], values: dict[str, float]) -> tuple:
+        """What the valve of a model depends on: the free values and the values of its non-sensor effects."""
+        physics = tuple((e, tuple(_own(EFFECTS[e], e, values).values())) for e in effects
+                        if EFFECTS[e].observe is None)
+        return tuple(values[f.key] for f in self.free), physics
 
     def touched(self, effects: tuple[str, ...]) -> list[int]:
         if self.free or not effects:
@@ -424,31 +439,39 @@ class _Fitter:
                 which: Sequence[int]) -> dict[int, np.ndarray]:
         """Model values (SI) of the measurements `which`: the forward model of the configured effects, then the
         sensor-side effects on the readings they touch."""
-        raw = self.configured(effects, values)
-        return sensor_readings(effects, values, self.forward.measurements, self._forward(raw, tuple(which)))
+        return sensor_readings(effects, values, self.forward.measurements,
+                               self._forward(effects, values, tuple(which)))
 
     def reference_for(self, current: ModelFit, effect_id: str) -> ModelFit | None:
         """`current` when it is an eddy-current model and `effect_id` leaves the field alone, so that the
         candidate can be screened on the lumped model's change (see `_try`); else None."""
         e = EFFECTS[effect_id]
-        transient = (current.raw.get("response") or {}).get("model") == "transient"
+        transient = is_transient(self.valve(current.effects, current.values).spec)
         return current if transient and not e.magnetic and effect_id != "eddy_currents" else None
 
-    def _forward(self, raw: dict, which: tuple[int, ...]) -> dict[int, np.ndarray]:
-        """The forward model's predictions; with a reference model set (`fit(reference=…)`), its eddy-current
-        prediction plus the lumped model's change from it to `raw`."""
+    def _forward(self, effects: tuple[str, ...], values: dict[str, float],
+                 which: tuple[int, ...]) -> dict[int, np.ndarray]:
+        """The forward model's predictions of the model; with a reference model set (`fit(reference=…)`), its
+        eddy-current prediction plus the lumped model's change from it to this model."""
         if self._reference is None:
-            return self._plain(raw, which)
-        ref = self._reference.raw
-        true, lumped, now = self._plain(ref, which), self._plain(_lumped(ref), which), self._plain(_lumped(raw), which)
+            return self._plain(effects, values, which)
+        ref = self._reference
+        true = self._plain(ref.effects, ref.values, which)
+        lumped = self._plain(ref.effects, ref.values, which, lumped=True)
+        now = self._plain(effects, values, which, lumped=True)
         return {k: now[k] + true[k] - lumped[k] for k in which}
 
-    def _plain(self, raw: dict, which: tuple[int, ...]) -> dict[int, np.ndarray]:
-        key = (config_hash(raw), which)
+    def _plain(self, effects: tuple[str, ...], values: dict[str, float], which: tuple[int, ...],
+               lumped: bool = False) -> dict[int, np.ndarray]:
+        """The forward model's predictions of the model (with the lumped step response when `lumped`), cached."""
+        key = (self._key(effects, values), lumped, which)
         if key not in self._cache:
+            valve = self.valve(effects, values)
+            if lumped:
+                valve = replace(valve, spec=with_lumped(valve.spec))
             if len(self._cache) >= MAX_FORWARD_CACHE:
                 self._cache.clear()
-            self._cache[key] = self.forward.predict(raw, which)
+            self._cache[key] = self.forward.predict(valve, which)
         return self._cache[key]
 
     def fit(self, effects: tuple[str, ...], start: dict[str, float] | None = None,
@@ -543,7 +566,7 @@ class _Fitter:
     def _eddy(self, effects, touched) -> bool:
         """True when a prediction needs eddy-current runs (a step under the transient response)."""
         kinds = {self.forward.measurements[k].kind for k in touched}
-        transient = "eddy_currents" in effects or self.forward.base.raw.get("response", {}).get("model") == "transient"
+        transient = "eddy_currents" in effects or is_transient(self.base.valve.spec)
         return bool(kinds & STEPS) and transient
 
     def _intervals(self, params, box, u, jac, cost, touched, whitened) -> dict[str, tuple[float, float]]:
@@ -614,15 +637,6 @@ def sensor_readings(effects: Sequence[str], values: dict[str, float], measuremen
     """`predictions` (SI, by measurement index) as the rig's sensors read them, for a model of `effects` at
     `values` ("<effect>.<parameter>" → value): see `effects.sensor_readings`."""
     return effects_sensor_readings({e: _own(EFFECTS[e], e, values) for e in effects}, measurements, predictions)
-
-
-def _lumped(raw: dict) -> dict:
-    """`raw` with the lumped step response instead of the eddy-current one."""
-    out = copy.deepcopy(raw)
-    response = out.setdefault("response", {})
-    response["model"] = "lumped"
-    response.pop("steel_conductivity_MS_m", None)
-    return out
 
 
 def _own(effect, effect_id: str, values: dict[str, float]) -> dict[str, float]:

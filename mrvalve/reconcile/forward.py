@@ -20,14 +20,14 @@ import copy
 import math
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import singledispatch
 from pathlib import Path
 
 import numpy as np
 
 from ..design import MAGNETIC_SECTIONS, Design, config_hash
-from ..errors import MrvalveError
+from ..errors import ConfigError, MrvalveError
 from ..evaluation.gap import (
     gap_annulus,
     lagged_field_dp,
@@ -55,6 +55,28 @@ WORKERS = 2  # processes for eddy-current runs by default (at most the CPU count
 RIPPLE_BAND = 0.02  # of a table axis' span: rows of a ΔP–flow curve this close in current share pressure calls
 
 
+TRANSIENT, LUMPED = "transient", "lumped"  # the step models (response.model)
+
+
+def is_transient(spec: EvalSpec) -> bool:
+    """Whether the step response is the eddy-current solver's (else the lumped one): the one place reconcile
+    reads the step model."""
+    return spec.response.model == TRANSIENT
+
+
+def with_transient(spec: EvalSpec, steel_conductivity: float | None) -> EvalSpec:
+    """`spec` with the eddy-current step response, every steel part at `steel_conductivity` (S/m)."""
+    return replace(spec, response=replace(spec.response, model=TRANSIENT, steel_conductivity=steel_conductivity))
+
+
+def with_lumped(spec: EvalSpec) -> EvalSpec:
+    """`spec` with the lumped step response (no eddy currents, the library's steel σ); a reduced eddy-current
+    evaluation has no lumped form (the config's error)."""
+    if spec.response.reduced:
+        raise ConfigError("response.reduced", "applies to model: transient only")
+    return replace(spec, response=replace(spec.response, model=LUMPED, steel_conductivity=None))
+
+
 def field_hash(raw: dict) -> str:
     """Hash of what the static field depends on: the magnetic sections without coil temperatures, heating,
     supplies and material conductivities."""
@@ -70,14 +92,44 @@ def field_hash(raw: dict) -> str:
 
 
 @dataclass(frozen=True)
+class Valve:
+    """A valve as the forward model predicts it: the built design, its evaluator spec (SI) and the hash of what
+    its static field depends on (`field_hash`). Changes that leave the field alone (`dataclasses.replace` on
+    the spec, coils or material conductivities) keep `field_key`; `design.raw` stays the config it was parsed
+    from. `yield_scale` and `saturate_at` (Pa, or None) are the config's yield-stress scaling, which the spec's
+    curve no longer shows apart."""
+
+    design: Design
+    spec: EvalSpec
+    field_key: str
+    yield_scale: float = 1.0
+    saturate_at: float | None = None
+
+
+def spec_of(design: Design) -> EvalSpec:
+    """The evaluator spec of `design` (validated, SI): the one place reconcile derives it."""
+    return eval_spec(design)
+
+
+def build(raw: dict, source: str = "<dict>") -> Valve:
+    """`raw` (a config, mm) parsed into a `Valve`: the design parser and `spec_of`, once."""
+    design = design_from_dict(raw, source)
+    spec = spec_of(design)
+    ys = (raw.get("fluid") or {}).get("yield_stress") or {}  # a mapping: spec_of validated it
+    sat = ys.get("saturate_at")
+    return Valve(design, spec, field_hash(raw), float(ys.get("scale", 1.0)), None if sat is None else float(sat))
+
+
+@dataclass(frozen=True)
 class Context:
-    """One config, built: design, evaluator spec, table, gap probe name and gap annulus."""
+    """One valve, ready to predict: design, evaluator spec, table, gap probe name, gap annulus and field key."""
 
     design: Design
     spec: EvalSpec
     table: Table
     probe: str
     annulus: Annulus
+    field_key: str
 
 
 class Forward:
@@ -94,29 +146,35 @@ class Forward:
         self._families: dict[str, SigmaFamily] = {}
         self._grids: dict[tuple, np.ndarray] = {}
 
-    def context(self, raw: dict) -> Context:
-        """`raw` (a config derived from the base valve) built, with its table (cached by `field_hash`)."""
-        design = design_from_dict(raw, self.base.source)
-        spec = eval_spec(design)
-        probe = design.geometry.probes[0].name
-        return Context(design, spec, self.table(design), probe,
-                       gap_annulus(design, spec.hydraulics.extra_length, probe))
+    def valve(self, valve: Valve | dict) -> Valve:
+        """`valve`, or a config dict (derived from the base valve) parsed into one."""
+        return valve if isinstance(valve, Valve) else build(valve, self.base.source)
 
-    def table(self, design: Design) -> Table:
-        """The lookup table of `design` on `axes`, built once per `field_hash` and axes (and kept in `cache_dir`:
+    def context(self, valve: Valve | dict) -> Context:
+        """`valve` (or a config derived from the base valve) with its table (cached by `field_key`)."""
+        valve = self.valve(valve)
+        design, spec = valve.design, valve.spec
+        probe = design.geometry.probes[0].name
+        return Context(design, spec, self.table(valve), probe, gap_annulus(design, spec.hydraulics.extra_length, probe),
+                       valve.field_key)
+
+    def table(self, valve: Valve) -> Table:
+        """The lookup table of `valve` on `axes`, built once per `field_key` and axes (and kept in `cache_dir`:
         a rerun with data at other currents builds its own table)."""
-        key = digest(field_hash(design.raw), *self.axes)
+        key = digest(valve.field_key, *self.axes)
+        design = valve.design
         if key not in self._tables:
             self._tables[key], _ = cached_table(design, self.cache_dir,
                                                 lambda: build_table(design, point_solver(design), self.axes), key)
         return self._tables[key]
 
-    def predict(self, raw: dict, which: Sequence[int] | None = None) -> dict[int, np.ndarray]:
-        """Model values at each measurement's points (Pa, A or A/m), by measurement index.
+    def predict(self, valve: Valve | dict, which: Sequence[int] | None = None) -> dict[int, np.ndarray]:
+        """Model values at each measurement's points (Pa, A or A/m), by measurement index, of `valve` (or a config
+        dict, parsed first).
 
         Steps with the same supply voltages and length share one simulation.
         """
-        ctx = self.context(raw)
+        ctx = self.context(valve)
         which = range(len(self.measurements)) if which is None else which
         steps: dict[tuple, float | None] = {}  # step key → flow of its shared run (the first pressure step's)
         for k in which:
@@ -125,14 +183,14 @@ class Forward:
                 key, flow = wants
                 if key not in steps or (flow is not None and steps[key] is None):
                     steps[key] = flow
-        if ctx.spec.response.model == "transient":
+        if is_transient(ctx.spec):
             self._prefetch(ctx, list(steps))
         runs = {key: self._step(ctx, dict(key[0]), key[1], flow) for key, flow in steps.items()}
         return {k: _predicted(self.measurements[k], self, ctx, runs) for k in which}
 
     def _step(self, ctx: Context, voltages: dict[str, float], duration: float, flow: float | None) -> Run:
         """(t s, currents (n, N) A, total ΔP Pa at `flow` or None, flow m³/s) after the supply step."""
-        if ctx.spec.response.model == "transient":
+        if is_transient(ctx.spec):
             return (*self._transient_step(ctx, voltages, duration, flow), flow)
         return (*_lumped_step(ctx, voltages, duration, flow), flow)
 
@@ -169,7 +227,7 @@ class Forward:
         sigma = region_conductivity(ctx.design, ctx.spec)
         steel = set(steel_conductivity(ctx.design, 1.0))
         grid = self._grid(ctx, voltages, duration)
-        base = (field_hash(ctx.design.raw), tuple(sorted(voltages.items())), duration, grid,
+        base = (ctx.field_key, tuple(sorted(voltages.items())), duration, grid,
                 tuple((c.resistance, c.source_resistance, math.copysign(1.0, c.supply_voltage or 1.0), repr(c.heating))
                       for c in ctx.design.geometry.coils))
         out = []

@@ -18,10 +18,10 @@ from functools import singledispatch
 import numpy as np
 
 from ..design import Design
-from ..evaluation.spec import LPS, eval_spec
+from ..evaluation.spec import LPS
 from ..io.config import design_from_dict, load_design
-from .effects import EFFECTS, sensor_readings
-from .forward import Forward
+from .effects import base_of, sensor_readings, valve_of
+from .forward import Forward, spec_of
 from .measured import KINDS, CurrentStep, FieldCurve, FlowCurve, Measurement, PressureStep
 
 # Strengths a hidden effect is drawn from: clearly present, within what real valves show.
@@ -105,7 +105,7 @@ def campaign(design: Design, kinds: Sequence[str] = KINDS, duration: float = 0.5
         currents = np.array(rows)
         out.append(FieldCurve("field.csv", currents, np.zeros(len(currents)), _lines(len(currents))))
     if PressureStep.kind in kinds and supplied:
-        flow = eval_spec(design).hydraulics.response_flow
+        flow = spec_of(design).hydraulics.response_flow
         out.append(PressureStep("dp_step.csv", t, np.zeros(len(t)), flow, dict(supplied), _lines(len(t))))
     return tuple(out)
 
@@ -126,10 +126,8 @@ def synthesise(
 
     Each measurement gets Gaussian noise of σ = `noise` × its signal's range.
     """
-    raw = design.raw
-    for effect_id, values in hidden.items():
-        raw = EFFECTS[effect_id].configured(raw, values, design)
-    predictions = sensor_readings(hidden, templates, Forward(design, templates, cache_dir).predict(raw))
+    valve = valve_of(base_of(design), hidden)
+    predictions = sensor_readings(hidden, templates, Forward(design, templates, cache_dir).predict(valve))
     out = []
     for k, m in enumerate(templates):
         clean = predictions[k]

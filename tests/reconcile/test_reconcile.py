@@ -21,7 +21,7 @@ from typer.testing import CliRunner
 from mrvalve.cli import app
 from mrvalve.evaluation.spec import eval_spec
 from mrvalve.io.config import design_from_dict, load_design
-from mrvalve.reconcile.effects import EFFECTS, saturating_bh
+from mrvalve.reconcile.effects import EFFECTS, base_of, saturating_bh
 from mrvalve.reconcile.fit import reconcile, reconcile_settings
 from mrvalve.reconcile.measured import write_measurement
 from mrvalve.reconcile.synthetic import (
@@ -162,7 +162,7 @@ def test_core_saturation_curve_keeps_the_initial_slope_and_saturates():
     steel = design_from_dict(raw).materials["steel_linear"]
     assert not steel.is_linear and steel.kind == "steel"
     assert "core_saturation" in reconcile_settings(load_design(ORIGINAL)).candidates
-    assert EFFECTS["core_saturation"].applies(load_design(ORIGINAL))  # EN24 already saturates
+    assert EFFECTS["core_saturation"].applies(base_of(load_design(ORIGINAL)).valve)  # EN24 already saturates
 
 
 def test_cli_writes_the_updated_config_report_json_and_plots(tmp_path, cache):
