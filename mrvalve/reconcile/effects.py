@@ -34,7 +34,7 @@ from ..io.keypath import set_key
 from ..materials import MU0
 from ..units import BAR, LPS, MS
 from . import sensors
-from .forward import TRANSIENT, Valve, build, is_transient, with_transient
+from .forward import SATURATE_KEY, TRANSIENT, Valve, build, is_transient, with_transient
 from .measured import CurrentStep, FieldCurve, FlowCurve, Measurement, PressureStep
 
 STATIC_FLOW = FlowCurve.kind
@@ -72,7 +72,6 @@ class Parameter:
 
 STEEL_CONDUCTIVITY_KEY = "steel_conductivity_MS_m"  # response: σ of every steel part (MS/m)
 MINOR_LOSS_KEY = "minor_loss_k"  # hydraulics: K of the minor losses
-SATURATE_KEY = "saturate_at"  # fluid.yield_stress: the τy saturation (Pa) the curve is scaled to
 FREE_KEY = "free"  # reconcile: key path → [lower, upper] of the fitted baseline numbers
 
 

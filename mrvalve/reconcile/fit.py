@@ -56,7 +56,7 @@ from ..errors import ConfigError, MrvalveError
 from ..io.keypath import get_key, set_key
 from ..io.yamlsource import Section, Source
 from .diagnosis import Finding, diagnose, unit_slips
-from .effects import EFFECTS, FAMILIES, STEPS, Base, Parameter, base_of, config_of, valve_of
+from .effects import EFFECTS, FAMILIES, FREE_KEY, STEPS, Base, Parameter, base_of, config_of, valve_of
 from .effects import sensor_readings as effects_sensor_readings
 from .forward import Forward, Valve, build, is_transient, with_lumped
 from .measured import Measurement
@@ -135,9 +135,9 @@ def reconcile_settings(design: Design, max_effects: int | None = None,
     """The config's `reconcile:` section (free parameters, significance, candidate ids or families, most effects,
     time budget in s), validated; arguments given here override it."""
     sec = Section(design.raw, "", Source(design.source)).mapping("reconcile", {})
-    sec.reject_unknown(("free", "significance", "effects", "max_effects", "time_budget_s"))
+    sec.reject_unknown((FREE_KEY, "significance", "effects", "max_effects", "time_budget_s"))
     free = []
-    sub = sec.mapping("free", {})
+    sub = sec.mapping(FREE_KEY, {})
     for key in sub.key_names():
         bounds = sub.numbers(key, length=2)
         if not bounds[0] < bounds[1]:
@@ -468,7 +468,7 @@ class _Fitter:
         if key not in self._cache:
             valve = self.valve(effects, values)
             if lumped:
-                valve = replace(valve, spec=with_lumped(valve.spec))
+                valve = replace(valve, spec=with_lumped(valve.spec, self.base.design.source))
             if len(self._cache) >= MAX_FORWARD_CACHE:
                 self._cache.clear()
             self._cache[key] = self.forward.predict(valve, which)

@@ -1,11 +1,11 @@
-"""The model's prediction of each measurement, from a config.
+"""The model's prediction of each measurement, from a built valve (`Valve`: design and evaluator spec).
 
 This is the evaluator's physics run at the measured conditions: the
 lookup table gives the gap field and the coils' λ(i); the pressure model,
 the step response (lumped, or the eddy-current solver when the config says
 so) and the pressure lags (hydraulics.dynamics) turn them into what a rig
 records. Tables are cached by the parts of the config the field depends on
-and by their current axes (a rerun with data at higher currents gets its own
+(the valve's `field_key`) and by their current axes (a rerun with data at higher currents gets its own
 table), so fitting a hydraulic or circuit effect never re-solves the field.
 Eddy-current runs (eddy.py) sample the step on a grid that resolves the
 lumped rise, are kept on disk in the cache folder, and along a family of
@@ -56,6 +56,7 @@ RIPPLE_BAND = 0.02  # of a table axis' span: rows of a ΔP–flow curve this clo
 
 
 TRANSIENT, LUMPED = "transient", "lumped"  # the step models (response.model)
+SATURATE_KEY = "saturate_at"  # fluid.yield_stress: the τy saturation (Pa) the curve is scaled to
 
 
 def is_transient(spec: EvalSpec) -> bool:
@@ -69,11 +70,11 @@ def with_transient(spec: EvalSpec, steel_conductivity: float | None) -> EvalSpec
     return replace(spec, response=replace(spec.response, model=TRANSIENT, steel_conductivity=steel_conductivity))
 
 
-def with_lumped(spec: EvalSpec) -> EvalSpec:
+def with_lumped(spec: EvalSpec, source: str = "<dict>") -> EvalSpec:
     """`spec` with the lumped step response (no eddy currents, the library's steel σ); a reduced eddy-current
-    evaluation has no lumped form (the config's error)."""
+    evaluation has no lumped form (the error the config would give, at the config `source`)."""
     if spec.response.reduced:
-        raise ConfigError("response.reduced", "applies to model: transient only")
+        raise ConfigError("response.reduced", "applies to model: transient only", source)
     return replace(spec, response=replace(spec.response, model=LUMPED, steel_conductivity=None))
 
 
@@ -116,7 +117,7 @@ def build(raw: dict, source: str = "<dict>") -> Valve:
     design = design_from_dict(raw, source)
     spec = spec_of(design)
     ys = (raw.get("fluid") or {}).get("yield_stress") or {}  # a mapping: spec_of validated it
-    sat = ys.get("saturate_at")
+    sat = ys.get(SATURATE_KEY)
     return Valve(design, spec, field_hash(raw), float(ys.get("scale", 1.0)), None if sat is None else float(sat))
 
 

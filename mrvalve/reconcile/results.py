@@ -33,7 +33,7 @@ class ModelFit:
     effects: tuple[str, ...]
     values: dict[str, float]  # "<effect>.<parameter>" or the free key path → value (config units)
     intervals: dict[str, tuple[float, float]]  # same keys → 95 % confidence interval
-    raw: dict  # the config of this model
+    raw: dict  # the config of this model (mm), as the reconciled config writes it (effects.config_of)
     datasets: tuple[DatasetFit, ...]
     bic: float
     parameters: int
