@@ -93,7 +93,7 @@ def base_of(design: Design) -> Base:
     return Base(design, raw, build(raw, design.source), free)
 
 
-Apply = Callable[[dict, Mapping[str, float], Design], dict]
+Apply = Callable[[dict, Mapping[str, float], Base], dict]
 Change = Callable[[Valve, Mapping[str, float], Base], Valve]
 Observe = Callable[[Measurement, np.ndarray, Mapping[str, float]], np.ndarray]
 
@@ -106,7 +106,7 @@ class Effect:
     meaning: str
     parameters: tuple[Parameter, ...]
     touches: frozenset[str]  # measurement kinds it changes
-    apply: Apply  # (raw config, parameter values, base design) → new raw config: the reconciled config's keys
+    apply: Apply  # (raw config, parameter values, base) → new raw config: the reconciled config's keys
     magnetic: bool = False  # changes the field solution (new lookup tables)
     applies: Callable[[Valve], str | None] = lambda valve: None  # why it cannot apply to the base valve, or None
     family: str = ""  # the family of forms it belongs to ("": its own id)
@@ -125,9 +125,9 @@ class Effect:
         """Whether it changes what the design parser builds (the config is edited and built again)."""
         return self.change is None and self.observe is None
 
-    def configured(self, raw: dict, values: Mapping[str, float], design: Design) -> dict:
-        """A copy of `raw` with this effect switched on at `values`."""
-        return self.apply(copy.deepcopy(raw), values, design)
+    def configured(self, raw: dict, values: Mapping[str, float], base: Base) -> dict:
+        """A copy of `raw` (config units) with this effect switched on at `values`, on the valve `base`."""
+        return self.apply(copy.deepcopy(raw), values, base)
 
 
 def _fluid(valve: Valve, **fields) -> Valve:
@@ -152,13 +152,13 @@ def _add(section: dict, key: str, value: float) -> None:
 
 
 # -- hydraulics --------------------------------------------------------------------------
-def _shear_thinning(raw, v, design):
+def _shear_thinning(raw, v, base):
     _section(raw, "fluid")["shear_thinning"] = {"onset_per_s": v["onset_per_s"], "index": v["index"]}
     return raw
 
 
 def _thinning_form(form: str, *names: str) -> Apply:
-    def apply(raw, v, design):
+    def apply(raw, v, base):
         _section(raw, "fluid")["shear_thinning"] = {"form": form, **{n: v[n] for n in names}}
         return raw
     return apply
@@ -254,12 +254,12 @@ def _bingham_only(valve: Valve) -> str | None:
     return None
 
 
-def _minor_losses(raw, v, design):
+def _minor_losses(raw, v, base):
     _add(_section(raw, "hydraulics"), MINOR_LOSS_KEY, v["K"])
     return raw
 
 
-def _yield_scale(raw, v, design):
+def _yield_scale(raw, v, base):
     ys = _section(raw, "fluid", "yield_stress")
     if SATURATE_KEY in ys:
         ys[SATURATE_KEY] = float(ys[SATURATE_KEY]) * v["scale"]
@@ -268,18 +268,18 @@ def _yield_scale(raw, v, design):
     return raw
 
 
-def _field_loss(raw, v, design):
+def _field_loss(raw, v, base):
     _section(raw, "hydraulics")["field_loss_flow_lps"] = v["Q_c_lps"]
     return raw
 
 
-def _field_loss_exponent(raw, v, design):
+def _field_loss_exponent(raw, v, base):
     hydraulics = _section(raw, "hydraulics")
     hydraulics.update(field_loss_flow_lps=v["Q_c_lps"], field_loss_form="rational", field_loss_exponent=v["m"])
     return raw
 
 
-def _field_loss_exponential(raw, v, design):
+def _field_loss_exponential(raw, v, base):
     hydraulics = _section(raw, "hydraulics")
     hydraulics.update(field_loss_flow_lps=v["Q_c_lps"], field_loss_form="exponential")
     hydraulics.pop("field_loss_exponent", None)
@@ -291,22 +291,22 @@ def _no_field_loss(valve: Valve) -> str | None:
     return "the config already has a field loss with flow" if has else None
 
 
-def _offset(raw, v, design):
+def _offset(raw, v, base):
     _add(_section(raw, "hydraulics"), "offset_bar", v["dp0_bar"])
     return raw
 
 
-def _compressibility(raw, v, design):
+def _compressibility(raw, v, base):
     _add(_section(raw, "hydraulics"), "compliance_ml_per_bar", v["C_ml_per_bar"])
     return raw
 
 
-def _chain_formation(raw, v, design):
+def _chain_formation(raw, v, base):
     _add(_section(raw, "fluid"), "chain_time_ms", v["tau_ms"])
     return raw
 
 
-def _two_time_chains(raw, v, design):
+def _two_time_chains(raw, v, base):
     fluid = _section(raw, "fluid")
     _add(fluid, "chain_time_ms", v["tau_ms"])
     fluid["chain_slow_time_ms"] = v["tau_ms"] * v["slow_ratio"]
@@ -320,13 +320,13 @@ def _no_slow_chain(valve: Valve) -> str | None:
 
 
 # -- coils ------------------------------------------------------------------------------
-def _coil_heating(raw, v, design):
+def _coil_heating(raw, v, base):
     for coil in raw.get("coils", []):
         coil["temperature_C"] = float(coil.get("temperature_C", 20.0)) + v["dT_K"]
     return raw
 
 
-def _coil_warming(raw, v, design):
+def _coil_warming(raw, v, base):
     for coil in raw.get("coils", []):
         heating = coil.setdefault("heating", {})
         heating["rise_K"] = float(heating.get("rise_K", 0.0)) + v["rise_K"]
@@ -339,14 +339,14 @@ def _unheated(valve: Valve) -> str | None:
         c.heating is not None for c in valve.design.geometry.coils) else None
 
 
-def _source_resistance(raw, v, design):
+def _source_resistance(raw, v, base):
     for coil in raw.get("coils", []):
         _add(coil.setdefault("supply", {}), "source_resistance", v["R_s_ohm"])
     return raw
 
 
 # -- sensors (the reading, not the valve) ---------------------------------------------------
-def _unchanged(raw, v, design):
+def _unchanged(raw, v, base):
     return raw
 
 
@@ -410,30 +410,29 @@ def saturating_bh(mu_r: float, j_sat: float, points: int = 60) -> list[list[floa
     return [[float(x), float(y)] for x, y in zip(h, b, strict=True)]
 
 
-def _core_saturation(raw, v, design):
+def _core_saturation(raw, v, base):
     materials = _section(raw, "materials")
-    for name in _linear_steels(design):
+    for name in _linear_steels(base.design):
         spec = dict(materials.get(name) or {"like": name})
         spec.pop("mu_r", None)
-        spec["bh"] = saturating_bh(design.materials[name].mu_r, v["J_sat_T"])
+        spec["bh"] = saturating_bh(base.design.materials[name].mu_r, v["J_sat_T"])
         materials[name] = spec
     return raw
 
 
-def _eddy_currents(raw, v, design):
+def _eddy_currents(raw, v, base):
     """Every conductor but the windings scales with the steel's σ, so the effect switches off at its lower bound
     (an aluminium spacer at its library 35 MS/m would otherwise keep a shorted turn). A material whose
     conductivity is a `reconcile.free` parameter keeps its own."""
     response = _section(raw, "response")
     response["model"] = TRANSIENT
     response[STEEL_CONDUCTIVITY_KEY] = v["sigma_MS_m"]
-    steel = _steel_conductivity(design)
+    steel = _steel_conductivity(base.design)
     if steel <= 0.0:
         return raw
-    free = set((design.raw.get("reconcile") or {}).get(FREE_KEY) or {})
     materials = _section(raw, "materials")
-    for name, sigma in _other_conductors(design).items():
-        if f"materials.{name}.conductivity" in free:
+    for name, sigma in _other_conductors(base.design).items():
+        if f"materials.{name}.conductivity" in base.free:
             continue
         spec = materials.setdefault(name, {"like": name})
         spec["conductivity"] = sigma * v["sigma_MS_m"] * 1e6 / steel
@@ -603,5 +602,5 @@ def config_of(base: Base, effects: Switched, free: Mapping[str, float] | None = 
     for key, value in (free or {}).items():
         raw = set_key(raw, key, value)
     for effect_id, values in effects.items():
-        raw = EFFECTS[effect_id].apply(raw, values, base.design)
+        raw = EFFECTS[effect_id].apply(raw, values, base)
     return raw

@@ -18,7 +18,7 @@ import shipped
 from mrvalve.evaluation.spec import eval_spec
 from mrvalve.hydraulics.rheology import Viscosity
 from mrvalve.io.config import design_from_dict, load_design
-from mrvalve.reconcile.effects import EFFECTS, FAMILIES
+from mrvalve.reconcile.effects import EFFECTS, FAMILIES, base_of
 from mrvalve.reconcile.fit import INDISTINGUISHABLE, reconcile, reconcile_settings
 from mrvalve.reconcile.forward import Forward
 from mrvalve.reconcile.synthetic import HIDDEN_EFFECT_CASES, PLAUSIBLE, campaign, case_design, draw_strength, synthesise
@@ -68,7 +68,7 @@ def test_every_form_has_bounds_around_its_plausible_strengths():
 
 
 def _configured(effect_id: str, values: dict, design=ORIGINAL):
-    raw = EFFECTS[effect_id].configured(design.raw, values, design)
+    raw = EFFECTS[effect_id].configured(design.raw, values, base_of(design))
     return eval_spec(design_from_dict(raw))
 
 
@@ -107,8 +107,10 @@ def test_forms_of_a_family_agree_in_their_limits_on_the_model_predictions(cache)
     templates = campaign(ORIGINAL, ("dp_flow", "dp_step"))
     forward = Forward(ORIGINAL, templates, cache)
 
+    base = base_of(ORIGINAL)
+
     def predict(effect_id, values):
-        return forward.predict(EFFECTS[effect_id].configured(ORIGINAL.raw, values, ORIGINAL))
+        return forward.predict(EFFECTS[effect_id].configured(ORIGINAL.raw, values, base))
 
     rational, exponent = predict("flow_field_loss", {"Q_c_lps": 0.3}), predict(
         "flow_field_loss_exponent", {"Q_c_lps": 0.3, "m": 1.0})

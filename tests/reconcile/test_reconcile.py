@@ -133,9 +133,9 @@ def test_effects_write_config_keys_the_evaluator_reads():
         "source_resistance": {"R_s_ohm": 2.0}, "fluid_compressibility": {"C_ml_per_bar": 0.1},
         "chain_formation": {"tau_ms": 5.0}, "friction_offset": {"dp0_bar": -1.0},
     }
-    raw = design.raw
+    raw, base = design.raw, base_of(design)
     for effect_id, v in values.items():
-        raw = EFFECTS[effect_id].configured(raw, v, design)
+        raw = EFFECTS[effect_id].configured(raw, v, base)
     updated = design_from_dict(raw)
     spec = eval_spec(updated)
     base = eval_spec(design)
@@ -158,7 +158,7 @@ def test_core_saturation_curve_keeps_the_initial_slope_and_saturates():
     assert bh[1, 1] / bh[1, 0] == pytest.approx(mu0 * 1500, rel=1e-3)
     assert bh[-1, 1] - mu0 * bh[-1, 0] == pytest.approx(1.5, rel=2e-3)
     linear = case_design("linear")
-    raw = EFFECTS["core_saturation"].configured(linear.raw, {"J_sat_T": 1.5}, linear)
+    raw = EFFECTS["core_saturation"].configured(linear.raw, {"J_sat_T": 1.5}, base_of(linear))
     steel = design_from_dict(raw).materials["steel_linear"]
     assert not steel.is_linear and steel.kind == "steel"
     assert "core_saturation" in reconcile_settings(load_design(ORIGINAL)).candidates
