@@ -41,17 +41,17 @@ def field_hash(raw: Mapping) -> str:
 
 
 def table_key(raw: Mapping | None = None, axes: Sequence[np.ndarray] | None = None, *,
-              magnetics: str | None = None, static_field: bool = False) -> str:
+              magnetics: str | None = None, static_field: str | None = None) -> str:
     """The key of the table of config `raw` on current `axes` (A; None: the config's own grid).
 
     `magnetics` is the magnetics hash when already known (`Design.magnetics_hash`,
     a table's ``meta["magnetics_hash"]``), so `raw` may be left out;
-    `static_field` gives reconcile's key (needs `raw` and `axes`). See the module text.
+    `static_field`, a config's `field_hash`, gives reconcile's key (with `axes`). See the module text.
     """
-    if static_field:
-        if raw is None or axes is None:
-            raise ValueError("a static-field table key needs the config and the axes")
-        return parts_key(field_hash(raw), *axes, chars=STATIC_FIELD_CHARS)
+    if static_field is not None:
+        if axes is None:
+            raise ValueError("a static-field table key needs the axes")
+        return parts_key(static_field, *axes, chars=STATIC_FIELD_CHARS)
     if magnetics is None:
         if raw is None:
             raise ValueError("a table key needs the config or its magnetics hash")

@@ -21,7 +21,7 @@ from typer.testing import CliRunner
 from mrvalve.cli import app
 from mrvalve.design.parser import design_from_dict, load_design
 from mrvalve.evaluation.spec import eval_spec
-from mrvalve.reconcile.effects import EFFECTS, saturating_bh
+from mrvalve.reconcile.effects import EFFECTS, base_of, saturating_bh
 from mrvalve.reconcile.fit import reconcile_settings, run_reconcile
 from mrvalve.reconcile.records import write_measurement
 from mrvalve.reconcile.synthetic import (
@@ -136,9 +136,9 @@ def test_effects_write_config_keys_the_evaluator_reads():
         "source_resistance": {"R_s_ohm": 2.0}, "fluid_compressibility": {"C_ml_per_bar": 0.1},
         "chain_formation": {"tau_ms": 5.0}, "friction_offset": {"dp0_bar": -1.0},
     }
-    raw = design.raw
+    raw, base = design.raw, base_of(design)
     for effect_id, v in values.items():
-        raw = EFFECTS[effect_id].configured(raw, v, design)
+        raw = EFFECTS[effect_id].configured(raw, v, base)
     updated = design_from_dict(raw)
     spec = eval_spec(updated)
     base = eval_spec(design)
@@ -161,11 +161,11 @@ def test_core_saturation_curve_keeps_the_initial_slope_and_saturates():
     assert bh[1, 1] / bh[1, 0] == pytest.approx(mu0 * 1500, rel=1e-3)
     assert bh[-1, 1] - mu0 * bh[-1, 0] == pytest.approx(1.5, rel=2e-3)
     linear = case_design("linear")
-    raw = EFFECTS["core_saturation"].configured(linear.raw, {"J_sat_T": 1.5}, linear)
+    raw = EFFECTS["core_saturation"].configured(linear.raw, {"J_sat_T": 1.5}, base_of(linear))
     steel = design_from_dict(raw).materials["steel_linear"]
     assert not steel.is_linear and steel.kind == "steel"
     assert "core_saturation" in reconcile_settings(load_design(ORIGINAL)).candidates
-    assert EFFECTS["core_saturation"].applies(load_design(ORIGINAL))  # EN24 already saturates
+    assert EFFECTS["core_saturation"].applies(base_of(load_design(ORIGINAL)).valve)  # EN24 already saturates
 
 
 def test_cli_writes_the_updated_config_report_json_and_plots(tmp_path, cache):

@@ -35,7 +35,7 @@ def test_the_keys_name_the_folders_already_on_disk(name):
     assert cache_folder("c", own).name == design.magnetics_hash[:20]
     sub = config_hash({"magnetics": design.magnetics_hash, "axes": [a.tolist() for a in axes]})[:20]
     assert table_key(axes=axes, magnetics=design.magnetics_hash) == sub  # a sweep point's sub-grid
-    assert table_key(design.raw, axes, static_field=True) == _old_digest(field_hash(design.raw), *axes)  # reconcile
+    assert table_key(axes=axes, static_field=field_hash(design.raw)) == _old_digest(field_hash(design.raw), *axes)
 
 
 def test_each_grid_policy_is_unchanged():
