@@ -199,3 +199,33 @@ def test_one_home_for_csv_files_and_for_saving_figures():
 
     assert {m for m in _modules_using(imports_csv) if not m.startswith("mrvalve.io.")} == set()
     assert _modules_using(saves_figure) == {"mrvalve.plots.figure"}
+
+
+RAW_READERS = {  # the modules that may read a config as written (`Design.raw`, `ModelFit.raw`), and why
+    "mrvalve.design.parser": "the parsing edge: the config → Design",
+    "mrvalve.case": "the parsing edge: a config → its typed specs",
+    "mrvalve.evaluation.spec": "the parsing edge: the evaluator's sections",
+    "mrvalve.system.spec": "the parsing edge: strut: and vehicle:",
+    "mrvalve.system.ridespec": "the parsing edge: ride:",
+    "mrvalve.tables.grid": "the parsing edge: tables: (the current grid)",
+    "mrvalve.studies.sweep": "a sweep varies the config by key path, then parses each point",
+    "mrvalve.studies.optimise.search": "the optimiser varies the config by key path",
+    "mrvalve.studies.optimise.study": "the optimiser varies the config by key path",
+    "mrvalve.tables.build": "a table file keeps the config it was built from",
+    "mrvalve.reconcile.fit": "reconcile: and its free key paths, parsed at the run's start",
+    "mrvalve.reconcile.effects": "the reconciled-config writer (the effects as config keys)",
+    "mrvalve.reconcile.report": "the reconciled-config writer",
+    "mrvalve.reconcile.synthetic": "the test bench's linear-steel valve (a material change, parsed)",
+    "mrvalve.plots.reconcile": "the reconciled config's model drawn on a dense grid",
+}
+
+
+def test_the_raw_config_is_read_only_at_the_edges():
+    """Compute code takes specs: `.raw` is read only where a config is parsed, varied or written
+    (RAW_READERS says why, module by module)."""
+    def reads_raw(node) -> bool:
+        return isinstance(node, ast.Attribute) and node.attr == "raw" and isinstance(node.ctx, ast.Load)
+
+    readers = _modules_using(reads_raw)
+    assert readers <= set(RAW_READERS), sorted(readers - set(RAW_READERS))
+    assert set(RAW_READERS) <= set(GRAPH), sorted(set(RAW_READERS) - set(GRAPH))
