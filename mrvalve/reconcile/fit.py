@@ -63,15 +63,13 @@ from .measured import Measurement
 from .noise import HUBER, Noise, abscissa, noise_model, observed, series_correlation
 from .residuals import gap, robust_residuals, systematic_regions
 from .results import PRACTICAL_NOISE, PRACTICAL_SIGNAL, Candidate, DatasetFit, ModelFit, Round, Size
+from .unitbox import INSIDE, Residuals, UnitBox, on_bound, starts_inside
 
 SIGNIFICANCE = 10.0  # ΔBIC needed to name an effect
 INDISTINGUISHABLE = 2.0  # ΔBIC within which two candidates fit equally well
 TIE_SEPARATION = 2 * 1.96  # σ-distance of two fitted curves below which noise picks the wrong one > 2.5 % of the time
 FAILED_RESIDUAL = 1e3  # whitened residual of a point the model could not predict
 CI_P = 0.05  # two-sided: 95 % intervals
-FD_STEP = 1e-3  # finite-difference step on the unit box of a parameter's bounds
-INSIDE = 2e-3  # how far inside its bounds (unit box) a fit starts
-BOUND_TOLERANCE = 1e-3  # a fitted value this close to a bound (unit box) is on it
 MAX_FORWARD_CACHE = 256  # predictions kept per fitter, by config
 SCREENED = "screened on the lumped model's change on top of the eddy-current run"
 SEARCH_SHARE = 0.9  # of the time budget for the search; the rest for the tests and files after it
@@ -487,7 +485,7 @@ class _Fitter:
         params = [(name, p) for name, p in every if name not in held]
         touched = self.touched(effects)
         held_values = {name: start[name] for name in held if name in start}
-        box = _Box(params)
+        box = UnitBox(params)
         u0 = box.unit([start.get(name, p.initial) for name, p in params])
         if params:
             u, jac, cost, fun = self._least_squares(effects, params, touched, u0, held_values, box, local)
@@ -519,14 +517,14 @@ class _Fitter:
         return whitened
 
     def _least_squares(self, effects, params, touched, u0, held_values, box, local=False):
-        whitened = _Memo(self._whitened(effects, box, touched, held_values))
+        whitened = Residuals(self._whitened(effects, box, touched, held_values))
         eddy = self._reference is None and self._eddy(effects, touched)
         expensive = self.expensive(effects)
 
         def cost(u: np.ndarray) -> float:
             return float(np.sum(robust_residuals(whitened(u)) ** 2))
 
-        starts = _starts(u0, expensive or local)
+        starts = starts_inside(u0, expensive or local)
         if len(u0) == 1 and not eddy and not local:  # a coarse scan first: one-parameter effects are often far
             # from their initial guess (each eddy-current σ costs solver runs; its misfit is monotone on either side)
             grid = starts + [np.array([u]) for u in np.linspace(INSIDE, 1.0 - INSIDE, 4 if expensive else 7)]
@@ -556,7 +554,7 @@ class _Fitter:
         """Why `effect_id` in `fit` does not count (a parameter on a bound of its range while the prediction moves
         by less than PRACTICAL_NOISE σ from `current`: switched off), or ""."""
         at = [f"{p.name} = {fit.values[f'{effect_id}.{p.name}']:.3g}" for p in EFFECTS[effect_id].parameters
-              if _on_bound(p, fit.values[f"{effect_id}.{p.name}"])]
+              if on_bound(p, fit.values[f"{effect_id}.{p.name}"])]
         if not at or self.size(current, fit).sigmas >= PRACTICAL_NOISE:
             return ""
         return f"stuck at the bound of its range ({', '.join(at)}), where it changes nothing that matters"
@@ -643,68 +641,3 @@ def sensor_readings(effects: Sequence[str], values: dict[str, float], measuremen
 
 def _own(effect, effect_id: str, values: dict[str, float]) -> dict[str, float]:
     return {p.name: values[f"{effect_id}.{p.name}"] for p in effect.parameters}
-
-
-class _Box:
-    """Fitted parameters on the unit box of their fitting-space bounds (log for scale-like ones)."""
-
-    def __init__(self, params: list[tuple[str, Parameter]]):
-        self.params = params
-        self.lo = np.array([p.fit_bounds[0] for _, p in params])
-        self.span = np.array([p.fit_bounds[1] - p.fit_bounds[0] for _, p in params])
-
-    def unit(self, values: Sequence[float]) -> np.ndarray:
-        """Config-unit values → unit box, clipped to it."""
-        u = [(p.to_fit(v) - lo) / s for (_, p), v, lo, s in zip(self.params, values, self.lo, self.span, strict=True)]
-        return np.clip(np.array(u, dtype=float), 0.0, 1.0)
-
-    def value(self, j: int, u: float) -> float:
-        """The config-unit value of parameter `j` at unit-box coordinate `u`."""
-        return self.params[j][1].from_fit(float(self.lo[j] + u * self.span[j]))
-
-    def values(self, u: np.ndarray) -> dict[str, float]:
-        """name → config-unit value at the unit-box point `u`."""
-        return {name: self.value(j, x) for j, ((name, _), x) in enumerate(zip(self.params, u, strict=True))}
-
-
-class _Memo:
-    """A residual function that remembers its last value, with a forward-difference Jacobian of absolute steps
-    (FD_STEP on the unit box, taken inwards at the upper bound) so that a bound is no obstacle."""
-
-    def __init__(self, fun: Callable[[np.ndarray], np.ndarray]):
-        self.fun = fun
-        self._last: tuple[bytes, np.ndarray] | None = None
-
-    def __call__(self, u: np.ndarray) -> np.ndarray:
-        key = np.asarray(u, dtype=float).tobytes()
-        if self._last is None or self._last[0] != key:
-            self._last = (key, self.fun(np.asarray(u, dtype=float)))
-        return self._last[1]
-
-    def jacobian(self, u: np.ndarray) -> np.ndarray:
-        f0 = self(u)
-        columns = []
-        for j in range(len(u)):
-            h = FD_STEP if u[j] + FD_STEP <= 1.0 else -FD_STEP
-            shifted = np.array(u, dtype=float)
-            shifted[j] += h
-            columns.append((self.fun(shifted) - f0) / h)
-        return np.column_stack(columns)
-
-
-def _on_bound(p: Parameter, value: float) -> bool:
-    """Whether `value` lies within BOUND_TOLERANCE of either bound of `p` on its unit box."""
-    lo, hi = p.fit_bounds
-    u = (p.to_fit(value) - lo) / (hi - lo)
-    return u <= BOUND_TOLERANCE or u >= 1.0 - BOUND_TOLERANCE
-
-
-def _starts(u0: np.ndarray, expensive: bool) -> list[np.ndarray]:
-    """Starting points on the unit box: the given one and, for cheap models, two more inside.
-
-    None lies on a bound (the trust-region solver hardly leaves a bound it starts on), but within INSIDE of it.
-    """
-    u0 = np.clip(u0, INSIDE, 1.0 - INSIDE)
-    if expensive:
-        return [u0]
-    return [u0, np.full_like(u0, 0.2), np.full_like(u0, 0.8)]

@@ -27,6 +27,7 @@ import numpy as np
 
 from ..base.errors import ConfigError, MrvalveError
 from ..base.risetime import LEVELS, first_crossing
+from ..case import case_of
 from ..design.model import Design
 from ..design.parser import design_from_dict
 from ..design.solve import point_solver
@@ -38,7 +39,7 @@ from ..evaluation.gap import (
     step_field_dp,
     supply_step,
 )
-from ..evaluation.spec import RESPONSE_MODELS, EvalSpec, eval_spec
+from ..evaluation.spec import RESPONSE_MODELS, EvalSpec
 from ..evaluation.stepmodel import step_model
 from ..evaluation.transient import steel_conductivity
 from ..hydraulics.annulus import Annulus
@@ -95,8 +96,8 @@ class Valve:
 
 
 def spec_of(design: Design) -> EvalSpec:
-    """The evaluator spec of `design` (validated, SI): the one place reconcile derives it."""
-    return eval_spec(design)
+    """The evaluator spec of `design` (validated, SI), from its case: the one place reconcile derives it."""
+    return case_of(design, system=False).evaluation
 
 
 def build(raw: dict, source: str = "<dict>") -> Valve:
