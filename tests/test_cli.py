@@ -8,11 +8,10 @@ from pathlib import Path
 import pytest
 import shipped
 import yaml
+from cli_runner import one_error_line, run
 from shipped import CONFIGS, DUAL, DUAL_TABLE, ORIGINAL, ORIGINAL_TABLE, WIDE_TABLE
-from typer.testing import CliRunner
 
 from mrvalve.base.errors import MrvalveError
-from mrvalve.cli import app
 from mrvalve.cli.console import PlainProgress, PlainStatus
 from mrvalve.io.outputs import figure_path, write_or_rescue
 
@@ -22,17 +21,6 @@ MR4S4 = str(shipped.MR4S4)
 COMMANDS = ("solve", "tables", "sweep", "optimise", "transient", "femm-lua", "evaluate", "reconcile", "strut", "ride")
 
 
-def run(*args):
-    return CliRunner().invoke(app, [str(a) for a in args])
-
-
-def one_error_line(result) -> str:
-    """The single `error:` line of a run that failed as an ordinary fault."""
-    assert result.exit_code == 2, result.output
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr
-    assert result.exception is None or isinstance(result.exception, SystemExit), result.exception
-    return lines[0]
 
 
 def unwritable_cases(blocked: Path, data: Path) -> list[tuple[str, list]]:

@@ -11,25 +11,14 @@ from pathlib import Path
 import pytest
 import shipped
 import yaml
-from typer.testing import CliRunner
+from cli_runner import one_error_line, run
 
-from mrvalve.cli import app
 from mrvalve.design.parser import load_design
 from mrvalve.system.spec import implausible, system_spec
 
 MR4S4 = str(shipped.MR4S4)
 
 
-def run(*args):
-    return CliRunner().invoke(app, [str(a) for a in args])
-
-
-def one_error_line(result) -> str:
-    assert result.exit_code == 2, result.output
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr
-    assert result.exception is None or isinstance(result.exception, SystemExit), result.exception
-    return lines[0]
 
 
 def _config(tmp_path: Path, edit) -> Path:
