@@ -106,6 +106,7 @@ def _slanted_pole_design(h_max: float) -> object:
     return design_from_dict(raw)
 
 
+@pytest.mark.slow  # 5-25 s: in the slow tier, so the edit loop stays short
 def test_slanted_pole_converges_under_staircase_sampling():
     """Cells take the material at their centre, so a 45° edge becomes a staircase; the gap field
     and flux linkage still converge: the default grid is within 1.5 % of a 4× finer one (0.9 % and

@@ -168,6 +168,7 @@ def test_core_saturation_curve_keeps_the_initial_slope_and_saturates():
     assert EFFECTS["core_saturation"].applies(base_of(load_design(ORIGINAL)).valve)  # EN24 already saturates
 
 
+@pytest.mark.slow  # 5-25 s: in the slow tier, so the edit loop stays short
 def test_cli_writes_the_updated_config_report_json_and_plots(tmp_path, cache):
     design = load_design(ORIGINAL)
     rng = np.random.default_rng(5)
@@ -215,6 +216,7 @@ def test_cli_bad_data_and_bad_settings_fail_with_the_place(tmp_path):
     assert result.exit_code == 2 and "reconcile.free.fluid.viscosityy" in result.output
 
 
+@pytest.mark.slow  # 5-25 s: in the slow tier, so the edit loop stays short
 def test_free_baseline_parameter_is_fitted_with_every_model(cache):
     raw = yaml.safe_load(Path(ORIGINAL).read_text())
     raw.setdefault("fluid", {})["viscosity"] = 0.09

@@ -45,6 +45,7 @@ def test_a_candidate_stuck_at_its_no_effect_bound_is_never_the_best(cache):
     assert "stuck at the bound" in report_text(info)
 
 
+@pytest.mark.slow  # 5-25 s: in the slow tier, so the edit loop stays short
 def test_the_second_effect_is_screened_with_the_first_refitted(cache):
     """Minor losses (K 2.35) and a field loss with flow at 1 % noise: the field loss is named first and takes up
     part of the minor losses; screened with the field loss held, minor losses got K ≈ 0.9 and were not

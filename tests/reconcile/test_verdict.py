@@ -91,6 +91,7 @@ def test_a_fluid_effect_cannot_explain_a_coil_current_that_stays_off(cache):
     assert any("cannot change step_coil.csv" in n for n in rec.notes), rec.notes
 
 
+@pytest.mark.slow  # 5-25 s: in the slow tier, so the edit loop stays short
 def test_a_quadratic_sensor_nonlinearity_is_never_confidently_named(cache):
     """Out of the library: the pressure sensor reads y + 0.15·y²/range. The verdict must be 'unexplained' or
     'partly explained', or name at most a pressure-sensor gain (the nonlinearity's first-order part, a fair

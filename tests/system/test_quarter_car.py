@@ -186,6 +186,7 @@ def test_soft_rides_best_on_a_rough_road(world, rough):
     assert wb["soft_0"] < min(wb["medium_0"], wb["hard_0"], wb["lock"])
 
 
+@pytest.mark.slow  # 5-25 s: in the slow tier, so the edit loop stays short
 def test_skyhook_worsens_the_thesis_valve_and_delays_change_little(world, rough):
     """The thesis' §7.3.4–7.3.5 on the valve as designed; the 10 % valve's orderings are in the ride study."""
     design, table, sys_ = world

@@ -74,7 +74,7 @@ def test_a_locked_strut_breaks_free_when_its_load_reaches_the_valves_yield(world
     share = car.sprung_mass / (car.sprung_mass + car.unsprung_mass)
     tyre = _rigid_tyre_force(car, 0.5)
     expected = brentq(lambda t: share * (static + tyre(t)) - held, 0.0, 0.08)
-    r = quarter_car_for(law, car, _ramp(0.5), tolerance=1e-7, duration=0.2)
+    r = quarter_car_for(law, car, _ramp(0.5), tolerance=1e-7, duration=expected + 0.005)  # just past the onset
     onset = next(e.t for e in r.events if e.index == 0 and e.mode != STICK)
     assert onset == pytest.approx(expected, abs=EVENT_TIME_TOL)
     assert np.ptp(r.travel[r.t < expected - 1e-3]) < 1e-12  # rigid until then
