@@ -4,6 +4,11 @@ field solution of one design on the backend its config names (solve).
 
 The flow is config → `load_design` → `Design` → `solve_design` → `FieldSolution`; lookup tables
 (`mrvalve.tables`) solve a design over a grid of coil currents.
+
+>>> from mrvalve.design import load_design
+>>> design = load_design("configs/dual_coil_051.yaml")  # paths from the repository root
+>>> [coil.name for coil in design.geometry.coils], round(design.geometry.coils[0].resistance, 2)
+(['small', 'large'], 20.27)
 """
 
 from __future__ import annotations

@@ -1,4 +1,10 @@
-"""The evaluator: a design and its lookup table → ΔP(Q), blocking, step responses, requirements and score."""
+"""The evaluator: a design and its lookup table → ΔP(Q), blocking, step responses, requirements and score.
+
+>>> from mrvalve.design import load_design
+>>> from mrvalve.evaluation import eval_spec
+>>> [state.name for state in eval_spec(load_design("configs/dual_coil_051.yaml")).states]
+['off', 'small', 'large', 'all']
+"""
 
 from __future__ import annotations
 

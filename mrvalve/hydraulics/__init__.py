@@ -1,4 +1,10 @@
-"""Fluid mechanics of the valve: MR-fluid rheology, the annular-gap pressure drop, and the pressure build-up lags."""
+"""Fluid mechanics of the valve: MR-fluid rheology, the annular-gap pressure drop, and the pressure build-up lags.
+
+>>> from mrvalve.hydraulics.annulus import Annulus, viscous_drop
+>>> gap = Annulus(gap=1e-3, mean_radius=0.02, length=0.05)  # m
+>>> round(float(viscous_drop(1e-4, gap, 0.1)))  # Pa at 0.1 L/s and 0.1 Pa·s: 12 η L Q / (w g³)
+47746
+"""
 
 from __future__ import annotations
 

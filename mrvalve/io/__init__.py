@@ -1,6 +1,12 @@
 """Files in and out, below every physical layer: YAML with line numbers (yamlsource), the one key-path
 grammar (keypath), the one atomic write and keyed disk store (store), the one CSV table reader and writer
-(csvtable), folder locks and output paths (files, outputs)."""
+(csvtable), folder locks and output paths (files, outputs).
+
+>>> from mrvalve.io import get_key, set_key
+>>> config = {"coils": [{"name": "small", "turns": 200}]}
+>>> get_key(set_key(config, "coils[0].turns", 150), "coils[0].turns"), get_key(config, "coils[0].turns")
+(150, 200)
+"""
 
 from __future__ import annotations
 

@@ -1,6 +1,11 @@
 """Field solutions of the valve: the built-in finite-difference (reluctance-network) solver, the FEMM
 backend, the transient eddy-current solver, and the report of a solution. Imports only maths, geometry and
-materials."""
+materials.
+
+>>> from mrvalve.magnetics import SolverSettings
+>>> SolverSettings().backend  # the built-in P2 finite elements
+'fe'
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,13 @@
 """Reconciliation with measured data: rig CSVs (measured, records), the forward model, the noise and the
-residuals, the effect library and the fits."""
+residuals, the effect library and the fits.
+
+>>> from mrvalve.design import load_design
+>>> from mrvalve.reconcile import describe, read_measurements
+>>> valve = load_design("configs/original_single_coil.yaml")
+>>> coils = [coil.name for coil in valve.geometry.coils]
+>>> describe(read_measurements(["examples/thesis/original_12V_current.csv"], coils)[0])
+'current step of coil coil at 13.94 V, 4 samples, 0–1 s'
+"""
 
 from __future__ import annotations
 

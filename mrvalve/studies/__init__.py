@@ -1,4 +1,9 @@
-"""Many designs: one design point as a unit of work, parallel maps, sweeps and the optimiser."""
+"""Many designs: one design point as a unit of work, parallel maps, sweeps and the optimiser.
+
+>>> from mrvalve.studies import load_sweep
+>>> len(load_sweep("configs/sweeps/dual_coil_gap_turns.yaml").points)  # 3 gaps × 3 small-coil turns
+9
+"""
 
 from __future__ import annotations
 

@@ -2,6 +2,11 @@
 
 Layer 8: it uses the evaluator's valve model (lookup table → τy(H(z)) → rheology)
 and is used by the studies (sweeps, optimiser) for ride figures.
+
+>>> from mrvalve.case import load_case
+>>> case = load_case("configs/system/mr4s4.yaml")  # the thesis' strut on its quarter car
+>>> case.system.vehicle.sprung_mass  # kg
+497.0
 """
 
 from __future__ import annotations
