@@ -4,6 +4,10 @@ common.py holds `app`, the typer application, and what every command shares (err
 warnings, `--strict`, JSON); console.py the progress on stderr. Each command group registers its commands
 on `app`: valve (solve, tables, femm-lua), studies (sweep, optimise), evaluate (evaluate, transient),
 system (strut, ride) and reconcile.
+
+>>> from mrvalve.cli import app
+>>> [command.name or command.callback.__name__ for command in app.registered_commands][:3]
+['solve', 'tables', 'femm-lua']
 """
 
 from __future__ import annotations

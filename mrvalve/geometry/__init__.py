@@ -1,4 +1,10 @@
-"""The valve geometry: regions, coils, probes (model.py) and the parametric templates (templates.py)."""
+"""The valve geometry: regions, coils, probes (model.py) and the parametric templates (templates.py).
+
+>>> from mrvalve.design import load_design
+>>> geometry = load_design("configs/dual_coil_051.yaml").geometry  # built by its template
+>>> [region.name for region in geometry.regions][:4], [probe.name for probe in geometry.probes]
+(['core', 'gap', 'pole_lower', 'pole_upper'], ['gap'])
+"""
 
 from __future__ import annotations
 

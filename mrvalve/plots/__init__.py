@@ -1,4 +1,9 @@
-"""Figures, one module per stage; matplotlib loads on first use (`figure.pyplot`)."""
+"""Figures, one module per stage; matplotlib loads on first use (`figure.pyplot`).
+
+>>> from mrvalve.plots.figure import DPI
+>>> DPI  # every figure is saved by finish_figure, at one resolution
+130
+"""
 
 from __future__ import annotations
 

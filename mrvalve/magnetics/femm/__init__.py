@@ -11,6 +11,10 @@ The functions take a geometry, its materials and the coil currents (A, in coil
 order); resolving a design's operating currents and overrides is the caller's.
 Lengths are in mm inside the Lua and the results file and in metres
 everywhere else.
+
+>>> from mrvalve.magnetics.femm import DRIVER, RESULTS_NAME
+>>> DRIVER, RESULTS_NAME  # the Lua driver beside these modules, and the file it writes
+('valve.lua', 'results.txt')
 """
 
 from __future__ import annotations

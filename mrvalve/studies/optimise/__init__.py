@@ -10,6 +10,10 @@ figures. One concept per module, each documenting its part of the semantics:
 - `search`: differential evolution or NSGA-II, seeded and reproducible;
 - `result`: the result, the best score so far and the Pareto set;
 - `report`: the files of a run.
+
+>>> from mrvalve.studies.optimise import DEFAULT_BUDGET
+>>> DEFAULT_BUDGET  # design evaluations of a search unless --budget says otherwise
+400
 """
 
 from .coils import coils_for, table_currents
