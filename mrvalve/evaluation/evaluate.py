@@ -20,7 +20,7 @@ from ..magnetics.operating_point import wire_current_doubt
 from ..tables.table import Table
 from .gap import gap_annulus, model_options, pressure_drop_for
 from .requirements import RequirementResult, check_requirements, score
-from .spec import CoilState, EvalSpec, eval_spec
+from .spec import CoilState, EvalSpec, given_or_parsed
 from .stepmodel import CoilStep, StepModel, named_step_model
 from .stepstore import StepStore
 
@@ -75,7 +75,7 @@ def evaluate(design: Design, table: Table, spec: EvalSpec | None = None, respons
     config's (`eval_spec`), `annulus` (m) to the spec's gap. `store` keeps the lumped
     steps of several coils for the next design with the same table and circuits.
     """
-    spec = eval_spec(design) if spec is None else spec
+    spec = given_or_parsed(design, spec)
     model = named_step_model(response, spec.response) if response is None or isinstance(response, str) else response
     _warn_wire_currents(design, spec.states)
     annulus = gap_annulus(design, spec.hydraulics.extra_length) if annulus is None else annulus

@@ -158,6 +158,11 @@ def eval_spec(design: Design) -> EvalSpec:
         raise _at_line(exc, design) from None
 
 
+def given_or_parsed(design: Design, spec: EvalSpec | None) -> EvalSpec:
+    """`spec`, or when the caller of a public function passed none, the design's own (`eval_spec`)."""
+    return eval_spec(design) if spec is None else spec
+
+
 def response_spec(design: Design) -> ResponseSpec:
     """Validate the ``response`` section alone (what the eddy-current solver needs); errors as `eval_spec`'s."""
     try:

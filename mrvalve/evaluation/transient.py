@@ -24,7 +24,7 @@ from ..tables.table import Table
 from .eddy_reduced import FitStore, ReducedStep, level_times, reduced_step
 from .gap import field_dp_along, gap_pressure, has_gap_fluid, lagged_field_dp
 from .response import StepResponse, time_constant
-from .spec import EvalSpec, eval_spec
+from .spec import EvalSpec, given_or_parsed
 
 
 def eddy_current_model(design: Design, spec: EvalSpec | None = None,
@@ -37,8 +37,8 @@ def eddy_current_model(design: Design, spec: EvalSpec | None = None,
     `settings` default to the design's.
     """
     fluid = has_gap_fluid(design)  # without one the config needs no evaluator sections
-    if spec is None and (fluid or conductivity is None):
-        spec = eval_spec(design)
+    if fluid or conductivity is None:
+        spec = given_or_parsed(design, spec)
     sigma = steel_conductivity(design, spec.response.steel_conductivity) if conductivity is None else conductivity
     return transient_model(design.geometry, design.materials, settings or design.settings, sigma, name=design.name,
                            gap_pressure=gap_pressure(design, spec) if fluid else None,
