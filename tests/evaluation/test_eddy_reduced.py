@@ -95,6 +95,7 @@ def test_linear_valve_one_fit_serves_every_supply_and_resistance():
     assert own.field.gain == pytest.approx(kept.field.gain, rel=1e-5)
 
 
+@pytest.mark.slow  # 1-7 s: in the slow tier, so the edit loop stays under 2.5 min
 def test_saturating_valve_small_coil_matches_the_solver_and_reuses_at_equal_ampere_turns():
     """EN3A valve (3 mm grid): a design with twice the voltage behind a source resistance equal to the
     winding's has the same ampere-turns, so it reuses the base design's fit; its small-coil current and

@@ -25,6 +25,7 @@ def _solve(design, currents, grid=None):
     return prepare(design.geometry, design.materials, settings).solve(currents)
 
 
+@pytest.mark.slow  # 1-7 s: in the slow tier, so the edit loop stays under 2.5 min
 def test_halving_the_cells_changes_the_gap_field_by_under_one_percent(dual):
     currents = [c.steady_current for c in dual.geometry.coils]
     base = _solve(dual, currents)

@@ -31,6 +31,7 @@ def test_residual_correlation_along_each_series():
     assert series_correlation(curve, np.r_[wave, -wave]) > 0.7  # a shape, not noise; the series do not join
 
 
+@pytest.mark.slow  # 1-7 s: in the slow tier, so the edit loop stays under 2.5 min
 def test_an_interval_covers_the_truth_under_a_model_form_misfit(cache):
     """Minor losses K = 5 with a ±3 % wave over the flow range that no effect holds: K is fitted off by up to
     15 %; its 95 % interval (widened for the residuals that run together) still covers 5 in ≥ 9 of 10 seeds

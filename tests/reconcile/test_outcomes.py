@@ -143,6 +143,7 @@ def test_no_effect_allowed_is_refused(tmp_path, cache, n):
     assert not (tmp_path / "out" / "report.md").exists()
 
 
+@pytest.mark.slow  # 1-7 s: in the slow tier, so the edit loop stays under 2.5 min
 @pytest.mark.parametrize("budget", [1.0, 6.0])
 def test_the_time_budget_is_held_within_10_percent(cache, budget):
     """The search (an unbounded run takes several times longer) stops inside a fit when the budget is spent, in

@@ -214,6 +214,7 @@ def test_correlated_noise_widens_the_region_test():
     assert white and not correlated
 
 
+@pytest.mark.slow  # 1-7 s: in the slow tier, so the edit loop stays under 2.5 min
 def test_no_false_alarm_on_correlated_or_heavy_tailed_noise():
     """200 records of AR(1) ρ = 0.5 and 200 of Student-t(3) noise on a smooth step: a systematic region in < 2 %."""
     rng = np.random.default_rng(10)

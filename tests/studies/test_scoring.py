@@ -141,6 +141,7 @@ def test_a_scored_search_takes_the_reference_searchs_path(tmp_path):
     assert "designs scored on what their requirements read" in report
 
 
+@pytest.mark.slow  # 1-7 s: in the slow tier, so the edit loop stays under 2.5 min
 def test_requirements_that_read_no_table_still_score(study):
     """Only the envelope: nothing reads the table, so the design is evaluated on its whole grid."""
     raw = design_config(study.raw, DESIGNS[0])

@@ -176,6 +176,7 @@ def test_a_travel_beyond_a_plausible_stroke_is_warned_about():
     assert "warning" not in run("ride", MR4S4, "--road", "D").stderr  # the shipped ride is within every bound
 
 
+@pytest.mark.slow  # 1-7 s: in the slow tier, so the edit loop stays under 2.5 min
 def test_a_long_ride_reports_each_case_as_it_starts():
     result = run("ride", MR4S4, "--road", "step", "--duration", "121")
     assert result.exit_code == 0, result.output

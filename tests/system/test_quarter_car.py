@@ -180,6 +180,7 @@ def rough():
     return _random(10.0)
 
 
+@pytest.mark.slow  # 1-7 s: in the slow tier, so the edit loop stays under 2.5 min
 def test_soft_rides_best_on_a_rough_road(world, rough):
     car = world[2].vehicle
     wb = {n: _wb(run(strut_force_law(_strut(world, n)), car, rough)) for n in ("soft_0", "medium_0", "hard_0", "lock")}

@@ -67,6 +67,7 @@ def test_strut_plots(char, tmp_path):
         strut_plots(char, tmp_path / "other", velocity=0.123)
 
 
+@pytest.mark.slow  # 1-7 s: in the slow tier, so the edit loop stays under 2.5 min
 def test_ride_plots(world, rides, tmp_path):
     car = system_spec(world[0]).vehicle
     sky = rides["skyhook 3000"]

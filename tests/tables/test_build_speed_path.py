@@ -57,6 +57,7 @@ def _worst(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(a - b)) / max(float(np.max(np.abs(b))), 1e-300))
 
 
+@pytest.mark.slow  # 1-7 s: in the slow tier, so the edit loop stays under 2.5 min
 def test_every_tabulated_quantity_matches_cold_tight_solves(tables):
     fast, _, reference = tables
     assert set(fast.quantities) == set(reference.quantities)
