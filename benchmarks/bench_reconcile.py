@@ -44,12 +44,20 @@ every null campaign (synthetic.NULL_CASES) is run with nothing hidden.
 
     python benchmarks/bench_reconcile.py --coverage [--seeds 10] [--noise 0.01] [--jobs 2]
 
+- `--pairs`: two ΔP–flow effects hidden together. Every pair of the five ΔP–flow families' first forms
+  (PAIR_EFFECTS), at random plausible strengths, on the original valve's 12-point sweeps at three currents, the
+  full library as candidates. A case is identified when both hidden families are named (or reported
+  indistinguishable) and nothing else. Writes benchmarks/results/reconcile_pairs.json.
+
+    python benchmarks/bench_reconcile.py --pairs [--seeds 3] [--noise 0.01] [--jobs 2]
+
 All print the README tables.
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import sys
 import time
@@ -59,7 +67,10 @@ from pathlib import Path
 import numpy as np
 from joblib import Parallel, delayed
 
-from mrvalve.reconcile.fit import reconcile_settings, run_reconcile
+from mrvalve.reconcile.effects import EFFECTS
+from mrvalve.reconcile.fit import INDISTINGUISHABLE, fit_model, reconcile_settings, run_reconcile
+from mrvalve.reconcile.noise import observed
+from mrvalve.reconcile.results import PRACTICAL_NOISE, PRACTICAL_SIGNAL
 from mrvalve.reconcile.synthetic import (
     HIDDEN_EFFECT_CASES,
     NULL_CASES,
@@ -68,6 +79,7 @@ from mrvalve.reconcile.synthetic import (
     draw_strength,
     synthesise,
 )
+from mrvalve.reconcile.synthetic import STATIC as STATIC_KINDS
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import hidden_forms as hf  # noqa: E402  (test data: the independent generator lives with the tests)
@@ -76,6 +88,9 @@ CACHE = Path("results/reconcile/bench_tables")
 OUT = Path("benchmarks/results/reconcile_rates.json")
 FORMS_OUT = Path("benchmarks/results/reconcile_forms.json")
 COVERAGE_OUT = Path("benchmarks/results/reconcile_coverage.json")
+PAIRS_OUT = Path("benchmarks/results/reconcile_pairs.json")
+PAIR_EFFECTS = ("shear_thinning", "minor_losses", "yield_stress_scale", "flow_field_loss", "friction_offset")
+"""The ΔP–flow families (first forms) of the pair batch."""
 COVERAGE_EFFECTS = ("minor_losses", "yield_stress_scale", "flow_field_loss", "friction_offset", "shear_thinning",
                     "source_resistance", "coil_heating", "fluid_compressibility", "chain_formation",
                     "current_sensor_dead_time", "current_sensor_lag", "pressure_sensor_dead_time",
@@ -115,9 +130,13 @@ def main() -> None:
                         help=f"run the independent-form batch (groups: {', '.join(hf.GROUPS)}; default all)")
     parser.add_argument("--cases", nargs="+", metavar="TEXT", help="--forms: only cases whose name contains a TEXT")
     parser.add_argument("--coverage", action="store_true", help="the coverage batch of the 95 %% intervals")
+    parser.add_argument("--pairs", action="store_true", help="the batch of two ΔP–flow effects hidden together")
     args = parser.parse_args()
     if args.tables:
         stored = [r for f in args.tables for r in json.loads(f.read_text())["rows"]]
+        if stored and "pair" in stored[0]:
+            print(pairs_tables(stored))
+            return
         if stored and "covered" in stored[0]:
             print(coverage_tables(stored))
             return
@@ -132,6 +151,10 @@ def main() -> None:
     if args.coverage:
         args.noise, args.out = args.noise or [0.01], args.out or COVERAGE_OUT
         run_coverage(args)
+        return
+    if args.pairs:
+        args.noise, args.out = args.noise or [0.01], args.out or PAIRS_OUT
+        run_pairs(args)
         return
     if args.forms is not None:
         args.noise, args.out = args.noise or [0.005], args.out or FORMS_OUT
@@ -343,6 +366,66 @@ def coverage_tables(rows: list[dict]) -> str:
     named = [r for r in rows if r["covered"] is not None]
     lines.append(f"| **all** | | | | {len(named)}/{len(rows)} | {sum(r['covered'] for r in named)}/{len(named)} "
                  f"({sum(r['covered'] for r in named) / max(len(named), 1):.1%}) | |")
+    return "\n".join(lines)
+
+
+# --- the pair batch ------------------------------------------------------------------------------------------
+def pair_case(pair: tuple[str, str], level: float, seed: int) -> dict:
+    """Two ΔP–flow effects hidden together on the original valve's 12-point sweeps; the result row."""
+    design = case_design(HIDDEN_EFFECT_CASES[pair[0]][0])
+    rng = np.random.default_rng(7000 + 31 * seed + 7 * PAIR_EFFECTS.index(pair[0]) + PAIR_EFFECTS.index(pair[1]))
+    hidden = {e: draw_strength(e, rng) for e in pair}
+    data = synthesise(design, campaign(design, STATIC_KINDS, flows=12), hidden, level, rng, CACHE)
+    t0 = time.process_time()
+    rec = run_reconcile(design, data, reconcile_settings(design), cache_dir=CACHE)
+    seconds = time.process_time() - t0
+    named = families(rec)
+    twins = {a for r in rec.rounds for a in r.alternatives}
+    both = set(pair) <= set(named) | twins and len(named) == len(pair)
+    alike = [sorted({EFFECTS[e].family_id for e in m}) for m in rec.equivalents]
+    truth = fit_model(design, data, pair, {f"{e}.{k}": v for e in pair for k, v in hidden[e].items()}, CACHE)
+    practical = any(np.max(np.abs(t.prediction - b.prediction)) >= max(PRACTICAL_NOISE * s,
+                                                                       PRACTICAL_SIGNAL * np.ptp(observed(m)))
+                    for t, b, s, m in zip(truth.datasets, rec.baseline.datasets, rec.noise, data, strict=True))
+    return {"pair": list(pair), "noise": level, "seed": seed, "hidden": hidden, "named": named,
+            "effects": list(rec.final.effects), "values": rec.final.values, "identified": both,
+            "reported": both or sorted(pair) in alike, "equivalents": alike,
+            "truth_delta_bic": rec.final.bic - truth.bic, "truth_practical": bool(practical),
+            "outcome": outcome(rec), "gap_before": rec.baseline.gap,
+            "gap_after": rec.final.gap, "verdict": rec.verdict, "cpu_seconds": seconds}
+
+
+def run_pairs(args: argparse.Namespace) -> None:
+    pairs = list(itertools.combinations(PAIR_EFFECTS, 2))
+    runs = [(p, n, s) for n in args.noise for p in pairs for s in range(args.seeds)]
+    pair_case(pairs[0], args.noise[0], 0)  # the tables once, before the workers
+    t0 = time.perf_counter()
+    rows = Parallel(n_jobs=args.jobs, verbose=5)(delayed(pair_case)(*r) for r in runs)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps({"rows": rows, "wall_seconds": time.perf_counter() - t0}, indent=1, default=float))
+    print(pairs_tables(rows))
+
+
+def pairs_tables(rows: list[dict]) -> str:
+    """The README's pair table: per pair and noise, both named, the outcomes and the median CPU time."""
+    lines = ["| hidden pair | noise | both named | named or reported equivalent | missed though the data tell: "
+             f"the truth fits better by ΔBIC > {INDISTINGUISHABLE:g} and matters | outcomes | median gap after (σ) | "
+             "median CPU s |", "|---|---|---:|---:|---:|---|---:|---:|"]
+
+    def counts(mine: list[dict]) -> str:
+        told = [r for r in mine if not r["reported"] and r["truth_delta_bic"] > INDISTINGUISHABLE
+                and r["truth_practical"]]
+        return (f"{sum(r['identified'] for r in mine)}/{len(mine)} | {sum(r['reported'] for r in mine)}/{len(mine)} | "
+                f"{len(told)}")
+
+    for pair, noise in dict.fromkeys((tuple(r["pair"]), r["noise"]) for r in rows):
+        mine = [r for r in rows if (tuple(r["pair"]), r["noise"]) == (pair, noise)]
+        outcomes = ", ".join(f"{o} {sum(r['outcome'] == o for r in mine)}" for o in
+                             dict.fromkeys(r["outcome"] for r in mine))
+        lines.append(f"| {' + '.join(pair)} | {noise * 100:g} % | {counts(mine)} | "
+                     f"{outcomes} | {np.median([r['gap_after'] for r in mine]):.2f} | "
+                     f"{np.median([r['cpu_seconds'] for r in mine]):.0f} |")
+    lines.append(f"| **all** | | {counts(rows)} | | | |")
     return "\n".join(lines)
 
 

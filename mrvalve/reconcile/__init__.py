@@ -1,5 +1,5 @@
 """Reconciliation with measured data: rig CSVs (measured, records), the forward model, the noise and the
-residuals, the effect library and the fits.
+residuals, the effect library, the fits and the model selection (fit, selection).
 
 >>> from mrvalve.design import load_design
 >>> from mrvalve.reconcile import describe, read_measurements
@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 from ..base.exports import lazy_exports
 
 _WHERE = {  # public name → the module of this package that defines it
-    "run_reconcile": "fit", "Reconciliation": "fit", "reconcile_settings": "fit", "Settings": "fit",
+    "run_reconcile": "fit", "fit_model": "fit", "Reconciliation": "fit", "reconcile_settings": "fit", "Settings": "fit",
     "read_measurements": "measured", "read_measurement": "measured",
     "write_measurement": "records", "describe": "records",
     "FlowCurve": "measured", "CurrentStep": "measured", "PressureStep": "measured", "FieldCurve": "measured",
@@ -27,7 +27,7 @@ _WHERE = {  # public name → the module of this package that defines it
     "synthesise": "synthetic", "campaign": "synthetic",
 }
 __all__ = [  # = the keys of _WHERE (tests/test_architecture.py checks)
-    "campaign", "CurrentStep", "DataError", "diagnose", "EFFECTS", "FAMILIES", "FieldCurve", "FlowCurve",
+    "campaign", "CurrentStep", "DataError", "diagnose", "EFFECTS", "FAMILIES", "FieldCurve", "fit_model", "FlowCurve",
     "PressureStep", "read_measurement", "read_measurements", "reconcile_settings", "reconciled_config",
     "Reconciliation", "report_text", "run_reconcile", "Settings", "summary", "synthesise", "write_measurement",
     "describe",
@@ -37,7 +37,7 @@ __getattr__, __dir__ = lazy_exports(__name__, _WHERE)
 if TYPE_CHECKING:  # for type checkers and IDEs; at run time each name loads on first use
     from .diagnosis import diagnose
     from .effects import EFFECTS, FAMILIES
-    from .fit import Reconciliation, Settings, reconcile_settings, run_reconcile
+    from .fit import Reconciliation, Settings, fit_model, reconcile_settings, run_reconcile
     from .measured import (
         CurrentStep,
         DataError,

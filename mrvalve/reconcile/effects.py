@@ -368,7 +368,7 @@ def _sensor_effects(kind: str, channel: str) -> tuple[Effect, ...]:
 def _calibration_effects() -> tuple[Effect, ...]:
     """Gain and offset errors of the rig's pressure, current and flow sensors: the reading, not the valve."""
     def g(initial: float = 1.0) -> Parameter:
-        return Parameter("gain", "", 0.7, 1.4, initial, log=True)
+        return Parameter("gain", "", 0.8, 1.25, initial, log=True)  # a calibrated rig: a few %; 25 % is a fault
 
     return (
         Effect("pressure_sensor_gain", "the pressure reading is g × the true ΔP (transducer or amplifier "

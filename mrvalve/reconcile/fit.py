@@ -62,7 +62,17 @@ from .forward import Forward, Valve, build, is_transient, with_lumped
 from .measured import Measurement
 from .noise import HUBER, Noise, abscissa, noise_model, observed, series_correlation
 from .residuals import gap, robust_residuals, systematic_regions
-from .results import PRACTICAL_NOISE, PRACTICAL_SIGNAL, Candidate, DatasetFit, ModelFit, Round, Size
+from .results import (
+    PRACTICAL_NOISE,
+    PRACTICAL_SIGNAL,
+    Candidate,
+    DatasetFit,
+    ModelFit,
+    OverBudgetError,
+    Round,
+    Size,
+)
+from .selection import equivalents, pruned, reformed, with_pairs
 from .unitbox import INSIDE, Residuals, UnitBox, on_bound, starts_inside
 
 SIGNIFICANCE = 10.0  # ΔBIC needed to name an effect
@@ -162,10 +172,6 @@ def reconcile_settings(design: Design, max_effects: int | None = None,
     )
 
 
-class OverBudgetError(Exception):
-    """A fit stopped because the search's time budget ran out (caught by the search, never shown)."""
-
-
 # -- results ------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Reconciliation:
@@ -186,6 +192,7 @@ class Reconciliation:
     stopped: str = ""  # why the search stopped early ("" when it ran to the end)
     seconds: float = math.nan  # wall time of the search
     findings: tuple[Finding, ...] = ()  # what the residual looks like in physical terms (diagnosis.py)
+    equivalents: tuple[tuple[str, ...], ...] = ()  # other fitted models these data cannot tell from the final one
 
     def named_families(self) -> tuple[str, ...]:
         """The families of the named effects, in the order named."""
@@ -211,6 +218,29 @@ def run_reconcile(design: Design, measurements: Sequence[Measurement], settings:
     if settings.time_budget is not None:  # the search ends in time for the tests and files after it
         fitter.deadline = started + SEARCH_SHARE * settings.time_budget
     skipped = _skipped(fitter.base.valve, measurements, settings)
+    rounds, current, stopped = _search(fitter, baseline, settings, skipped, say)
+    current, swapped = reformed(fitter, current)
+    current, dropped = pruned(fitter, current, settings.significance)
+    say("testing what is left")
+    outcome, verdict, notes, final = judge(baseline, current, rounds, forward.measurements, stopped)
+    notes += tuple(f"form chosen again in the complete model: {s}" for s in swapped)
+    notes += tuple(f"dropped after the search: {d}" for d in dropped)
+    conductance = {c.name: 1.0 / (c.resistance + c.source_resistance) for c in design.geometry.coils
+                   if c.resistance + c.source_resistance > 0}
+    findings, verdict = _diagnosis(baseline, final, outcome, verdict, forward.measurements, fitter.noise,
+                                   conductance)
+    alike = equivalents(fitter, final, rounds, TIE_SEPARATION)
+    if alike:
+        verdict += "; these data cannot tell it from " + " or ".join(" + ".join(m) for m in alike)
+    return Reconciliation(design.name, tuple(measurements), tuple(n.sigma for n in fitter.noise), settings,
+                          baseline, tuple(rounds), final, verdict, skipped, outcome, notes, fitter.noise, stopped,
+                          time.monotonic() - started, findings, alike)
+
+
+def _search(fitter: _Fitter, baseline: ModelFit, settings: Settings, skipped: dict[str, str],
+            say: Progress) -> tuple[list[Round], ModelFit, str]:
+    """(rounds, the model they end on, why the search stopped early or ""): round after round, every remaining
+    candidate alone and then the promising pairs (pairs.py), naming the best while it is significant."""
     rounds: list[Round] = []
     current, stopped = baseline, ""
     while len(current.effects) < settings.max_effects:
@@ -227,24 +257,28 @@ def run_reconcile(design: Design, measurements: Sequence[Measurement], settings:
                            f"after {i - 1} of {len(pool)} candidates")
                 break
             candidates.append(tried)
-        rounds.append(_round(fitter, current, candidates, settings.significance))
+        round_ = _round(fitter, current, candidates, settings.significance)
+        if not stopped:
+            say(f"round {len(rounds) + 1}: screening pairs")
+            round_ = with_pairs(fitter, round_, settings.significance, settings.max_effects - len(current.effects))
+        rounds.append(round_)
         if not stopped and fitter.over():
             stopped = (f"stopped at the time budget of {settings.time_budget:g} s in round {len(rounds)}, before its "
                        "best candidate was confirmed")
-        chosen = rounds[-1].chosen
+        chosen = round_.named_candidate()
         if chosen is not None:
-            current = next(c.fit for c in rounds[-1].candidates if c.id == chosen)
+            current = chosen.fit
         if chosen is None or stopped:
             break
-    say("testing what is left")
-    outcome, verdict, notes, final = judge(baseline, current, rounds, forward.measurements, stopped)
-    conductance = {c.name: 1.0 / (c.resistance + c.source_resistance) for c in design.geometry.coils
-                   if c.resistance + c.source_resistance > 0}
-    findings, verdict = _diagnosis(baseline, final, outcome, verdict, forward.measurements, fitter.noise,
-                                   conductance)
-    return Reconciliation(design.name, tuple(measurements), tuple(n.sigma for n in fitter.noise), settings,
-                          baseline, tuple(rounds), final, verdict, skipped, outcome, notes, fitter.noise, stopped,
-                          time.monotonic() - started, findings)
+    return rounds, current, stopped
+
+
+def fit_model(design: Design, measurements: Sequence[Measurement], effects: Sequence[str],
+              start: dict[str, float] | None = None, cache_dir=None) -> ModelFit:
+    """The baseline plus `effects` fitted to `measurements`, from `start` ("<effect>.<parameter>" → value, config
+    units; default each parameter's initial value) and the search's usual starts: one given model, no search."""
+    forward = Forward(design, measurements, cache_dir)
+    return _Fitter(forward, base_of(design), reconcile_settings(design).free).fit(tuple(effects), start)
 
 
 def _diagnosis(baseline: ModelFit, final: ModelFit, outcome: str, verdict: str,

@@ -16,7 +16,7 @@ from .measured import Measurement
 from .noise import observed
 from .records import describe
 from .residuals import Gap
-from .results import Candidate, Round
+from .results import Candidate, Round, round_of
 
 
 def _num(x: float) -> float | None:
@@ -42,15 +42,18 @@ def _parameters(fit: ModelFit, effect_id: str) -> dict:
 
 
 def _chosen(r: Round) -> Candidate:
-    return next(c for c in r.candidates if c.id == r.chosen)
+    chosen = r.named_candidate()
+    assert chosen is not None, "a round that named nothing"
+    return chosen
 
 
 def _effects(rec: Reconciliation) -> list[dict]:
     """The named effects (those of the final model), with the round that chose each."""
     out = []
     for effect_id in rec.final.effects:
-        r = next(r for r in rec.rounds if r.chosen == effect_id)
+        r = round_of(rec.rounds, effect_id)
         chosen = _chosen(r)
+        lead = EFFECTS[effect_id].family_id == chosen.family
         out.append({
             "id": effect_id,
             "meaning": EFFECTS[effect_id].meaning,
@@ -61,8 +64,10 @@ def _effects(rec: Reconciliation) -> list[dict]:
             "indistinguishable_from": list(r.alternatives),
             "family": EFFECTS[effect_id].family_id,
             "form": EFFECTS[effect_id].form or None,
-            "forms": [{"id": i, "delta_bic": _num(d)} for i, d in r.forms],
-            "forms_tied": list(r.form_ties),
+            "forms": [{"id": i, "delta_bic": _num(d)} for i, d in r.forms] if lead else [],
+            "forms_tied": list(r.form_ties) if lead else [],
+            "named_with": next((e for e in rec.final.effects if r.partner and e != effect_id
+                                and round_of(rec.rounds, e) is r), None),
         })
     return out
 
@@ -72,12 +77,13 @@ def _rejected(rec: Reconciliation) -> list[dict]:
     with the parameters of their own fit."""
     out = []
     for r in rec.rounds:
-        if r.chosen is None or r.chosen in rec.final.effects:
-            continue
-        chosen = _chosen(r)
-        out.append({"id": r.chosen, "meaning": EFFECTS[r.chosen].meaning,
-                    "parameters": _parameters(chosen.fit, r.chosen), "delta_bic": _num(chosen.delta_bic),
-                    "gap_before": _num(r.before.gap), "gap_after": _num(chosen.fit.gap)})
+        for effect_id in r.named:
+            if EFFECTS[effect_id].family_id in rec.named_families():  # named, perhaps in another form
+                continue
+            chosen = _chosen(r)
+            out.append({"id": effect_id, "meaning": EFFECTS[effect_id].meaning,
+                        "parameters": _parameters(chosen.fit, effect_id), "delta_bic": _num(chosen.delta_bic),
+                        "gap_before": _num(r.before.gap), "gap_after": _num(chosen.fit.gap)})
     return out
 
 
@@ -94,6 +100,7 @@ def summary(rec: Reconciliation) -> dict:
         "stopped": rec.stopped or None,
         "seconds": _num(rec.seconds),
         "effects": effects,
+        "equivalent_explanations": [list(m) for m in rec.equivalents],
         "not_named": _rejected(rec),
         "negligible": _negligible(rec),
         "free_parameters": free,
@@ -117,7 +124,11 @@ def summary(rec: Reconciliation) -> dict:
                              "note": c.note, "off": c.off or None, "ranked": c.ranked,
                              "change_sigma": _num(c.size.sigmas) if c.size else None,
                              "change_of_signal": _num(c.size.signal) if c.size else None} for c in r.candidates],
-             "chosen": r.chosen, "named": r.chosen is not None and r.chosen in rec.final.effects,
+             "pairs": [{"ids": [c.id, c.partner], "delta_bic": _num(c.delta_bic), "gap": _num(c.fit.gap),
+                        "parameters": {k: _num(v) for k, v in c.fit.values.items()
+                                       if k.split(".", 1)[0] in (c.id, c.partner)}} for c in r.pairs],
+             "chosen": r.chosen, "partner": r.partner,
+             "named": r.chosen is not None and r.chosen in rec.final.effects,
              "negligible": list(r.negligible)}
             for r in rec.rounds
         ],
@@ -220,8 +231,15 @@ def report_text(info: dict) -> str:
                 " (worse than without it)"
             gap = f"{c['gap']:.2f}" if c["gap"] is not None else "–"
             dbic = f"{c['delta_bic']:.1f}" if c["delta_bic"] is not None else "–"
-            mark = "" if c["id"] != r["chosen"] else " **named**" if r["named"] else " (best, not named)"
+            mark = "" if c["id"] != r["chosen"] or r["partner"] else " **named**" if r["named"] else \
+                " (best, not named)"
             lines.append(f"| {c['id']}{mark} | {dbic} | {gap} | {fitted} |")
+        for c in r["pairs"]:
+            fitted = ", ".join(f"{n} = {v:.4g}" for n, v in c["parameters"].items())
+            chosen = r["partner"] and c["ids"] == [r["chosen"], r["partner"]]
+            mark = "" if not chosen else " **named together**" if r["named"] else " (best, not named)"
+            lines.append(f"| {' + '.join(c['ids'])} (jointly){mark} | {c['delta_bic']:.1f} | {c['gap']:.2f} | "
+                         f"{fitted} |")
     if info["effects"]:
         lines += ["", "## Named effects", ""]
         for e in info["effects"]:
@@ -236,8 +254,10 @@ def report_text(info: dict) -> str:
                 if e.get("forms_tied"):
                     forms += (f" These data cannot tell it from {', '.join(e['forms_tied'])} (their fitted "
                               f"curves lie within {TIE_SEPARATION:.2f} σ of it over all points).")
+            together = f" Fitted together with {e['named_with']}: neither alone explains the data." \
+                if e.get("named_with") else ""
             lines.append(f"- **{e['id']}** — {e['meaning']}: {params}. ΔBIC {e['delta_bic']:.1f}; gap "
-                         f"{e['gap_before']:.2f} σ → {e['gap_after']:.2f} σ.{forms}{alt}")
+                         f"{e['gap_before']:.2f} σ → {e['gap_after']:.2f} σ.{forms}{alt}{together}")
     if info["not_named"]:
         lines += ["", "## Best candidates not named (they explain too little of the gap)", ""]
         for e in info["not_named"]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -13,6 +14,10 @@ from .residuals import Gap, Region
 AT_NOISE = 1.3  # normalised RMS below which (with no systematic region) the model is "within the noise"
 PRACTICAL_NOISE = 1.0  # a named effect moves some prediction by at least this many σ …
 PRACTICAL_SIGNAL = 0.01  # … and by at least this fraction of that signal's range
+
+
+class OverBudgetError(Exception):
+    """A fit stopped because the search's time budget ran out (caught by the search, never shown)."""
 
 
 @dataclass(frozen=True)
@@ -76,6 +81,7 @@ class Candidate:
     note: str = ""  # why it was skipped
     size: Size | None = None
     off: str = ""  # why it cannot count: stuck at a bound where it changes nothing that matters ("" if not)
+    partner: str = ""  # the effect fitted jointly with this one (pairs.py), "" for a single candidate
 
     @property
     def ranked(self) -> bool:
@@ -100,3 +106,23 @@ class Round:
     negligible: tuple[str, ...] = ()  # significant by ΔBIC but below the practical size
     forms: tuple[tuple[str, float], ...] = ()  # (form id, ΔBIC) of the chosen family's forms, best first
     form_ties: tuple[str, ...] = ()  # other forms of the chosen family these data cannot tell from it
+    partner: str | None = None  # named together with `chosen`: a pair neither of which explains the data alone
+    pairs: tuple[Candidate, ...] = ()  # the pairs fitted jointly (pairs.py), best first
+
+    @property
+    def named(self) -> tuple[str, ...]:
+        """The effects this round named: none, the chosen one, or the chosen one and its partner."""
+        return tuple(e for e in (self.chosen, self.partner) if e)
+
+    def named_candidate(self) -> Candidate | None:
+        """The candidate whose fit this round ends on: the chosen single, or the chosen pair."""
+        if self.chosen is None:
+            return None
+        pool = self.pairs if self.partner else self.candidates
+        return next(c for c in pool if c.id == self.chosen and c.partner == (self.partner or ""))
+
+
+def round_of(rounds: Sequence[Round], effect_id: str) -> Round:
+    """The round that named `effect_id`'s family (the final model may hold another form of it: `reformed`)."""
+    family = EFFECTS[effect_id].family_id
+    return next(r for r in rounds if family in {EFFECTS[e].family_id for e in r.named})

@@ -32,7 +32,7 @@ from .measured import Measurement
 from .noise import observed
 from .records import describe
 from .residuals import Region
-from .results import AT_NOISE, PRACTICAL_NOISE, PRACTICAL_SIGNAL, ModelFit, Round
+from .results import AT_NOISE, PRACTICAL_NOISE, PRACTICAL_SIGNAL, ModelFit, Round, round_of
 
 EXPLAINED_SHARE = 0.5  # of the excess misfit gap² − 1 that named effects must remove
 SHOWN_REGIONS = 3  # regions quoted per note
@@ -91,7 +91,7 @@ def judge(baseline: ModelFit, final: ModelFit, rounds: Sequence[Round], measurem
                 f"only from {baseline.gap:.2f} σ to {final.gap:.2f} σ ({share:.0%} of the excess) and is not "
                 "named as found")
         return "unexplained", text, _left(baseline, (), measurements), baseline
-    named = _named(rounds)
+    named = _named(rounds, final)
     notes = _left(final, final.effects, measurements)
     shaped = _shaped(final)
     if final.gap > AT_NOISE and shaped:
@@ -127,16 +127,24 @@ def _unexplained(baseline: ModelFit, rounds: Sequence[Round]) -> str:
     return text
 
 
-def _named(rounds: Sequence[Round]) -> str:
+def _named(rounds: Sequence[Round], final: ModelFit) -> str:
+    """The final model's effects as the verdict names them: each with its form, its ties and the other families
+    indistinguishable from it in the round that named its family, and the partner it was fitted together with."""
     out = []
-    for r in rounds:
-        if r.chosen:
-            form = f" ({EFFECTS[r.chosen].form} form)" if r.forms and EFFECTS[r.chosen].form else ""
-            if r.form_ties and EFFECTS[r.chosen].form:
-                ties = ", ".join(EFFECTS[t].form or t for t in r.form_ties)
-                form = f" ({EFFECTS[r.chosen].form} form; these data cannot tell it from the {ties} form)"
-            alt = f" (indistinguishable here from {', '.join(r.alternatives)})" if r.alternatives else ""
-            out.append(f"{r.chosen}{form}{alt}")
+    for effect_id in final.effects:
+        family = EFFECTS[effect_id].family_id
+        r = round_of(rounds, effect_id)
+        lead = r.chosen is not None and EFFECTS[r.chosen].family_id == family
+        form = f" ({EFFECTS[effect_id].form} form)" if lead and r.forms and EFFECTS[effect_id].form else ""
+        if lead and r.form_ties and EFFECTS[effect_id].form and effect_id == r.chosen:
+            ties = ", ".join(EFFECTS[t].form or t for t in r.form_ties)
+            form = f" ({EFFECTS[effect_id].form} form; these data cannot tell it from the {ties} form)"
+        alt = f" (indistinguishable here from {', '.join(r.alternatives)})" if lead and r.alternatives else ""
+        partner = [e for e in final.effects if r.partner and e != effect_id and round_of(rounds, e) is r]
+        if partner and not lead:
+            continue  # named with its partner, below or above
+        together = f" and {partner[0]}, fitted together (neither explains the data alone)" if partner else ""
+        out.append(f"{effect_id}{form}{alt}{together}")
     return ", ".join(out)
 
 

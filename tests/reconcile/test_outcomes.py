@@ -78,6 +78,24 @@ def test_explained(tmp_path, cache):
     assert [e["id"] for e in info["effects"]] == ["minor_losses"] and not info["not_named"]
 
 
+def test_explained_by_two_effects_named_together(tmp_path, cache):
+    """Shear thinning and minor losses partly cancel on the off state at high flow: alone, minor losses stick at
+    K = 0; fitted jointly, the pair beats every single candidate, and both are named in one round."""
+    hidden = {"shear_thinning": {"onset_per_s": 5e3, "index": 0.5}, "minor_losses": {"K": 6.0}}
+    info, out = _run(tmp_path, _data(cache, hidden=hidden), "shear_thinning,minor_losses,friction_offset")
+    report, config = _written(info, out)
+    assert info["outcome"] == "explained", info["verdict"]
+    first = info["rounds"][0]
+    assert (first["chosen"], first["partner"]) == ("shear_thinning", "minor_losses"), info["verdict"]
+    alone = next(c for c in first["candidates"] if c["id"] == "minor_losses")
+    assert not alone["ranked"] and first["pairs"][0]["ids"] == ["shear_thinning", "minor_losses"]
+    assert {e["id"]: e["named_with"] for e in info["effects"]} == {"shear_thinning": "minor_losses",
+                                                                   "minor_losses": "shear_thinning"}
+    assert "fitted together" in info["verdict"] and "**named together**" in report
+    assert config["reconciled"]["effects"][1]["id"] == "minor_losses"
+    K = info["effects"][1]["parameters"]["K"]
+    assert K["ci95"][0] - 1.0 <= 6.0 <= K["ci95"][1] + 1.0, K
+
 def test_partly_explained(tmp_path, cache):
     def slower(m, y):  # out of the library: a slower current rise with the same end
         return np.interp(m.t / 1.4, m.t, y) if isinstance(m, CurrentStep) else y
