@@ -29,8 +29,8 @@ with ΔR_k = R_k(T0 + rise) − R_k(T0) exactly. The currents then obey
 V = (R(t) + Rs)·i + L_d(i)·di/dt: they rise on the electrical time constant
 (ms) towards about V/(R_k + Rs) and sag on τ_th (s) to V/(R_k + ΔR_k + Rs).
 The separated quadrature no longer holds, so a heated coil is integrated
-(Radau, which takes steps of a sizeable part of τ_th once the electrical
-rise is over).
+(LSODA for one coil, Radau for several: stiff solvers that take steps of a
+sizeable part of τ_th once the electrical rise is over).
 
 Quantities along a response (gap field, |H| profiles) come from `along`, and
 `StepResponse.times` reads 63.2 % / 95 % times off any such signal.
@@ -61,7 +61,10 @@ RTOL = 1e-7  # coupled coils: the 63 %/95 % times move by ≲ 1e-6 against 1e-9,
 ATOL_REL = 1e-10  # × the current scale (A)
 HEATED_RTOL, HEATED_ATOL_REL = 1e-9, 1e-11  # a heated run: its slow thermal sag is read to 1e-8 of the current
 N_SAMPLES = 2001  # uniform samples added to the solver's own steps
-SUBSTEPS = 4  # a heated run's samples added inside each solver step
+SUBSTEPS = 8  # a heated run's samples added inside each solver step
+# one heated coil (scalar, exact Jacobian): LSODA's compiled steps take ~1/4 of Radau's Python-level time for the
+# same rtol/atol (currents within ~1e-8 of Radau's at HEATED_RTOL); several coils stay on Radau
+SCALAR_METHOD = "LSODA"
 
 InductanceFn = Callable[[np.ndarray], np.ndarray]
 
@@ -417,7 +420,8 @@ def _integrate(table: Table, lmat: InductanceFn, rhs: Rhs, jac: Rhs | None, clos
         t_end = float(duration)
     options = {} if jac is None else {"jac": jac}
     rtol, atol = (HEATED_RTOL, HEATED_ATOL_REL) if circuit.heated else (RTOL, ATOL_REL)
-    sol = solve_ivp(rhs, (0.0, t_end), i0[closed], method="Radau", dense_output=True, events=events,
+    method = SCALAR_METHOD if jac is not None else "Radau"
+    sol = solve_ivp(rhs, (0.0, t_end), i0[closed], method=method, dense_output=True, events=events,
                     rtol=rtol, atol=atol * scale, **options)
     if not sol.success:
         raise MrvalveError(f"the step response failed to integrate: {sol.message}")
