@@ -74,6 +74,7 @@ MAX_FORWARD_CACHE = 256  # predictions kept per fitter, by config
 SCREENED = "screened on the lumped model's change on top of the eddy-current run"
 SEARCH_SHARE = 0.9  # of the time budget for the search; the rest for the tests and files after it
 CONFIRMED = "screened on the lumped model's change, confirmed with full eddy-current runs"
+SIGMA = "eddy_currents.sigma_MS_m"  # the eddy-current effect's steel σ, as a fit names it
 
 
 @dataclass(frozen=True)
@@ -524,6 +525,15 @@ class _Fitter:
         def cost(u: np.ndarray) -> float:
             return float(np.sum(robust_residuals(whitened(u)) ** 2))
 
+        # the eddy-current σ alone is fitted: every σ it tries is the reduced model's (see Forward.sweeping)
+        sweeping = eddy and [name for name, _ in params] == [SIGMA]
+        self.forward.sweeping = sweeping
+        try:
+            return self._solve(whitened, cost, u0, eddy, expensive, local)
+        finally:
+            self.forward.sweeping = False
+
+    def _solve(self, whitened, cost, u0, eddy, expensive, local):
         starts = starts_inside(u0, expensive or local)
         if len(u0) == 1 and not eddy and not local:  # a coarse scan first: one-parameter effects are often far
             # from their initial guess (each eddy-current σ costs solver runs; its misfit is monotone on either side)

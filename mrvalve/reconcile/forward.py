@@ -134,6 +134,9 @@ class Forward:
         self._tables: dict[str, Table] = {}
         self._families: dict[str, SigmaFamily] = {}
         self._grids: dict[tuple, np.ndarray] = {}
+        # set while a fit varies the eddy-current σ alone: its families go reduced from the first scale, since
+        # the fit's next σ would make the lattice runs anyway and a direct run of the first would be thrown away
+        self.sweeping = False
 
     def valve(self, valve: Valve | dict) -> Valve:
         """`valve`, or a config dict (derived from the base valve) parsed into one."""
@@ -202,8 +205,10 @@ class Forward:
 
     def _family(self, ctx: Context, voltages: dict[str, float], duration: float) -> tuple[SigmaFamily, float]:
         """(the family that serves `ctx`'s step, its scale s in S/m): of `_families_of`, the first whose
-        reduced model serves s, else the first (a direct run)."""
+        reduced model serves s, else the first (a direct run); while `sweeping`, the first, reduced."""
         options = self._families_of(ctx, voltages, duration)
+        if self.sweeping and options[0][1] > 0.0:
+            options[0][0].reduced = True
         return next(((f, s) for f, s in options if f.eligible(s)), options[0])
 
     def _families_of(self, ctx: Context, voltages: dict[str, float], duration: float) -> list[tuple]:
