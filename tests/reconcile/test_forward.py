@@ -99,6 +99,37 @@ def test_step_grid_resolves_the_rise_and_ends_on_the_duration():
     assert h[0] <= 0.14 / eddy.FIRST_STEP_RATIO
 
 
+def test_a_fit_sweeping_sigma_makes_the_lattice_runs_only(original, tmp_path, monkeypatch):
+    """While `sweeping` (a fit varies σ alone) the first σ is served by the reduced model: the four lattice runs
+    around it and no direct run that the fit's next σ would throw away; otherwise the first σ is one direct run."""
+    monkeypatch.setattr(forward_module, "POSITIVE_POINTS", 4)  # a small table: the run bookkeeping is under test
+    made = []
+
+    def fake(design, spec, voltages, grid, direction, scale, fixed=None):  # a first-order rise, slower with σ
+        made.append(scale)
+        n, coils = len(grid), len(design.geometry.coils)
+        i = 1.0 - np.exp(-grid / (1e-3 * (1.0 + math.log10(scale))))
+        return eddy.EddyRun(grid, np.repeat(i[:, None], coils, axis=1), np.zeros(2), np.zeros((n, 2)),
+                            np.ones(coils))
+
+    monkeypatch.setattr(eddy, "solve_eddy", fake)
+    m = current_step(13.94, 0.5, n=20)
+    direct = Forward(original, [m], tmp_path / "direct", workers=1)
+    direct.predict(eddy_config(original, 2.0))
+    assert len(made) == 1 and not math.isclose(math.log10(made[0]) * eddy.NODES_PER_DECADE,
+                                                     round(math.log10(made[0]) * eddy.NODES_PER_DECADE))
+    made.clear()
+    sweep = Forward(original, [m], tmp_path / "sweep", workers=1)
+    sweep.sweeping = True
+    (first,) = sweep.predict(eddy_config(original, 2.0)).values()
+    family = next(iter(sweep._families.values()))
+    assert family.reduced and family.first is None and len(made) == 4
+    assert sorted(family.nodes) == sorted(round(math.log10(s) * eddy.NODES_PER_DECADE) for s in made)
+    sweep.sweeping = False  # the family stays reduced: a fit's later σ reuse its nodes
+    (again,) = sweep.predict(eddy_config(original, 2.0)).values()
+    assert len(made) == 4 and np.array_equal(first, again)
+
+
 @pytest.mark.slow
 def test_the_eddy_current_step_settles_on_v_over_r_without_overshoot(original, tmp_path):
     """Original valve, 13.94 V: the old 40 geometric steps peaked 5.4 % above V/R (steps of a quarter of the
