@@ -51,8 +51,9 @@ static solve. This is the monolithic Newton on [[H + αM, −F], [α·Fᵀ, R]]
 with the currents eliminated. Its linear systems are solved by conjugate
 gradients preconditioned with the sparse LU of an earlier H + α·M, the
 rank-N circuit term added by the Schur complement on the currents
-(Woodbury); a fresh LU is made only when CG stalls, so a run of a hundred
-steps needs about ten factorisations.
+(Woodbury); a fresh LU is made when CG stalls or has slowed past
+`timestep.REFRESH_CG` iterations, so a run of a hundred steps needs ten
+to twenty factorisations.
 
 Circuits
 --------
