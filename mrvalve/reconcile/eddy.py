@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -173,17 +173,27 @@ direction; `fixed` its σ_0. Runs are kept in
         return EddyRun.load(self._path(label)) if self._stored(label) else None
 
 
-def solve_all(jobs: Sequence[tuple[SigmaFamily, tuple, float]], workers: int) -> None:
+def solve_all(jobs: Sequence[tuple[SigmaFamily, tuple, float]], workers: int,
+              check: Callable[[], None] | None = None) -> None:
     """Make the solver runs `jobs` ((family, label, scale S/m), as `SigmaFamily.missing` lists them) and store them,
-    on up to `workers` processes (forked; in this process when there is one job or one worker)."""
+    on up to `workers` processes (forked; in this process when there is one job or one worker), `workers` runs at
+    a time. `check`, when given, is called before each such wave and may raise to stop (a search's time budget):
+    the runs made by then are stored."""
     if workers > 1 and len(jobs) > 1 and "fork" in multiprocessing.get_all_start_methods():
         context = multiprocessing.get_context("fork")
         with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=context) as pool:
-            runs = list(pool.map(_solve_job, [(family.args, scale, family.fixed) for family, _, scale in jobs]))
+            for start in range(0, len(jobs), workers):
+                if check is not None:
+                    check()
+                wave = jobs[start:start + workers]
+                runs = list(pool.map(_solve_job, [(family.args, scale, family.fixed) for family, _, scale in wave]))
+                for (family, label, _), run in zip(wave, runs, strict=True):
+                    family.store(label, run)
     else:
-        runs = [family.solve(scale) for family, _, scale in jobs]
-    for (family, label, _), run in zip(jobs, runs, strict=True):
-        family.store(label, run)
+        for family, label, scale in jobs:
+            if check is not None:
+                check()
+            family.store(label, family.solve(scale))
 
 
 def _solve_job(job: tuple[tuple, float, dict]) -> EddyRun:

@@ -387,6 +387,11 @@ class _Fitter:
         self._valves: dict[tuple, Valve] = {}
         self._reference: ModelFit | None = None
         self.deadline: float | None = None  # time.monotonic() after which a fit stops (OverBudgetError)
+        forward.interrupt = self._interrupt  # a prediction's eddy-current runs stop at the deadline too
+
+    def _interrupt(self) -> None:
+        if self.over():
+            raise OverBudgetError
 
     def over(self) -> bool:
         """Whether the search's deadline has passed."""
@@ -525,8 +530,9 @@ class _Fitter:
         def cost(u: np.ndarray) -> float:
             return float(np.sum(robust_residuals(whitened(u)) ** 2))
 
-        # the eddy-current σ alone is fitted: every σ it tries is the reduced model's (see Forward.sweeping)
-        sweeping = eddy and [name for name, _ in params] == [SIGMA]
+        # the eddy-current σ alone is fitted: every σ it tries is the reduced model's (see Forward.sweeping); not
+        # under a time budget, where the first σ's single direct run is the smaller step to stop after
+        sweeping = eddy and [name for name, _ in params] == [SIGMA] and self.deadline is None
         self.forward.sweeping = sweeping
         try:
             return self._solve(whitened, cost, u0, eddy, expensive, local)

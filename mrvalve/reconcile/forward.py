@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from functools import singledispatch
 from pathlib import Path
@@ -137,6 +137,7 @@ class Forward:
         # set while a fit varies the eddy-current σ alone: its families go reduced from the first scale, since
         # the fit's next σ would make the lattice runs anyway and a direct run of the first would be thrown away
         self.sweeping = False
+        self.interrupt: Callable[[], None] | None = None  # called between waves of eddy-current runs; may raise
 
     def valve(self, valve: Valve | dict) -> Valve:
         """`valve`, or a config dict (derived from the base valve) parsed into one."""
@@ -259,7 +260,7 @@ class Forward:
         for voltages, duration in steps:
             family, scale = self._family(ctx, dict(voltages), duration)
             jobs.extend((family, label, s) for label, s in family.missing(scale))
-        solve_all(jobs, self.workers)
+        solve_all(jobs, self.workers, self.interrupt)
         for voltages, duration in steps:
             self._share_first(ctx, dict(voltages), duration)
 
