@@ -91,7 +91,8 @@ class EddyRun:
 class SigmaFamily:
     """The runs of one valve, drive and circuit along σ(x) = σ_0(x) + s·d(x), s in S/m.
 
-    The first scale asked is solved directly; from the second distinct scale
+    The first scale asked is solved directly (unless the family was marked
+    `reduced` before, as a fit of σ alone does); from the second distinct scale
     on, every scale (the first included) is the reduced model: the cubic in
     log s through the four nearest lattice nodes, so a fit sees one smooth
     function of s. `args` are `solve_eddy`'s design, spec, voltages, grid and

@@ -10,8 +10,10 @@ table), so fitting a hydraulic or circuit effect never re-solves the field.
 Eddy-current runs (eddy.py) sample the step on a grid that resolves the
 lumped rise, are kept on disk in the cache folder, and along a family of
 conductivities (every conductor scaled together, or the steel alone) become
-the reduced model in σ from the second conductivity a fit asks for; the runs
-one prediction needs are made on `workers` processes.
+the reduced model in σ from the second conductivity a fit asks for (from the
+first, in a fit of the eddy-current σ alone: `Forward.sweeping`); the runs one
+prediction needs are made on `workers` processes, `workers` at a time, with
+`Forward.interrupt` (a search's deadline) checked between them.
 """
 
 from __future__ import annotations
