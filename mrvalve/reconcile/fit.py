@@ -56,6 +56,7 @@ from ..design.model import Design
 from ..io.keypath import get_key, set_key
 from ..io.yamlsource import Section, Source
 from .diagnosis import Finding, diagnose, unit_slips
+from .eddy import NODES_PER_DECADE
 from .effects import EFFECTS, FAMILIES, FREE_KEY, STEPS, Base, Parameter, base_of, config_of, valve_of
 from .effects import sensor_readings as effects_sensor_readings
 from .forward import Forward, Valve, build, is_transient, with_lumped
@@ -535,9 +536,45 @@ class _Fitter:
         sweeping = eddy and [name for name, _ in params] == [SIGMA] and self.deadline is None
         self.forward.sweeping = sweeping
         try:
+            if sweeping and not local:
+                u0 = self._lattice_start(effects, params, box, u0, held_values, cost)
             return self._solve(whitened, cost, u0, eddy, expensive, local)
         finally:
             self.forward.sweeping = False
+
+    def _lattice_start(self, effects, params, box, u0, held_values, cost) -> np.ndarray:
+        """The start of a fit of the eddy-current σ alone: from the reduced model's lattice node nearest `u0`, the
+        node of least misfit found walking downhill (the misfit is monotone on either side of its minimum), each
+        node one solver run per step; the fit then starts among nodes it has, instead of making the four-node
+        stencils of the σ it passes on its way there. `u0` when the valve has no conductor."""
+        sigma0 = box.values(u0)[SIGMA]
+        ratio = self.forward.eddy_scale(self.valve(effects, {**held_values, SIGMA: sigma0})) / sigma0
+        if not (ratio > 0.0 and math.isfinite(ratio)):
+            return u0
+        p = params[0][1]
+
+        def unit(k: int) -> np.ndarray | None:  # node k on the unit box, None beyond the bounds (or within INSIDE)
+            u = box.unit([10.0 ** (k / NODES_PER_DECADE) / ratio])
+            sigma = 10.0 ** (k / NODES_PER_DECADE) / ratio
+            return u if p.lower <= sigma <= p.upper and INSIDE <= u[0] <= 1.0 - INSIDE else None
+
+        misfit: dict[int, float] = {}
+
+        def at(k: int) -> float:
+            if k not in misfit:
+                u = unit(k)
+                misfit[k] = math.inf if u is None else cost(u)
+            return misfit[k]
+
+        best = first = round(math.log10(ratio * sigma0) * NODES_PER_DECADE)
+        if not math.isfinite(at(first)):
+            return u0
+        for step in (1, -1):
+            while at(best + step) < at(best):
+                best += step
+            if best != first:
+                break
+        return unit(best)
 
     def _solve(self, whitened, cost, u0, eddy, expensive, local):
         starts = starts_inside(u0, expensive or local)

@@ -145,6 +145,11 @@ class Forward:
         """`valve`, or a config dict (derived from the base valve) parsed into one."""
         return valve if isinstance(valve, Valve) else build(valve, self.base.source)
 
+    def eddy_scale(self, valve: Valve | dict) -> float:
+        """The scale s (S/m) of `valve` in its family of every conductor scaled together: its largest σ."""
+        valve = self.valve(valve)
+        return max(region_conductivity(valve.design, valve.spec).values(), default=0.0)
+
     def context(self, valve: Valve | dict) -> Context:
         """`valve` (or a config derived from the base valve) with its table (cached by `field_key`)."""
         valve = self.valve(valve)
