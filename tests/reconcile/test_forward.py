@@ -192,3 +192,36 @@ def test_scaling_every_conductor_switches_the_dual_valves_eddy_currents_off():
     near = abs(t63_at(scaled) / lumped - 1)
     steel_only = abs(t63_at(eddy_config(design, 0.2, scale_all=False)) / lumped - 1)
     assert near < 0.03 and steel_only > 5 * near, (near, steel_only)
+
+
+
+@pytest.mark.parametrize("target", [31.3, 27.2])
+def test_a_sigma_fit_starts_at_the_lattice_node_of_least_misfit(original, tmp_path, target):
+    """A fit of the eddy-current σ alone starts at the reduced model's lattice node of least misfit, walking
+    downhill (either way) from the node nearest its start, one misfit per node: the nodes it asks for are those
+    from the start to one past the best (a misfit whose minimum lies at node coordinate `target`)."""
+    from mrvalve.reconcile.effects import base_of
+    from mrvalve.reconcile.fit import SIGMA, _Fitter
+    from mrvalve.reconcile.unitbox import UnitBox
+
+    fitter = _Fitter(Forward(original, [current_step(13.94, 0.05, n=20)], tmp_path, workers=1), base_of(original), ())
+    params = fitter.parameters(("eddy_currents",))
+    box = UnitBox(params)
+    ratio = fitter.forward.eddy_scale(fitter.valve(("eddy_currents",), {SIGMA: 3.0})) / 3.0  # s (S/m) per MS/m
+
+    def x(u) -> float:  # node coordinate of a unit-box point
+        return math.log10(ratio * box.value(0, float(u[0]))) * eddy.NODES_PER_DECADE
+
+    asked = []
+
+    def misfit(u) -> float:
+        asked.append(round(x(u), 9))
+        return (x(u) - target) ** 2
+
+    u0 = box.unit([3.0])
+    start = fitter._lattice_start(("eddy_currents",), params, box, u0, {}, misfit)
+    first, best = round(x(u0)), round(target)
+    assert x(start) == pytest.approx(best, abs=1e-9)
+    assert 27 < first < 31  # σ = 3 MS/m lies between the two targets
+    walked = list(range(first, best + 2)) if best > first else [first, first + 1, *range(first - 1, best - 2, -1)]
+    assert asked == walked
