@@ -554,8 +554,8 @@ class _Fitter:
         p = params[0][1]
 
         def unit(k: int) -> np.ndarray | None:  # node k on the unit box, None beyond the bounds (or within INSIDE)
-            u = box.unit([10.0 ** (k / NODES_PER_DECADE) / ratio])
             sigma = 10.0 ** (k / NODES_PER_DECADE) / ratio
+            u = box.unit([sigma])
             return u if p.lower <= sigma <= p.upper and INSIDE <= u[0] <= 1.0 - INSIDE else None
 
         misfit: dict[int, float] = {}
