@@ -56,6 +56,7 @@ from ..design.model import Design
 from ..io.keypath import get_key, set_key
 from ..io.yamlsource import Section, Source
 from .diagnosis import Finding, diagnose, unit_slips
+from .eddy import NODES_PER_DECADE
 from .effects import EFFECTS, FAMILIES, FREE_KEY, STEPS, Base, Parameter, base_of, config_of, valve_of
 from .effects import sensor_readings as effects_sensor_readings
 from .forward import Forward, Valve, build, is_transient, with_lumped
@@ -84,6 +85,7 @@ MAX_FORWARD_CACHE = 256  # predictions kept per fitter, by config
 SCREENED = "screened on the lumped model's change on top of the eddy-current run"
 SEARCH_SHARE = 0.9  # of the time budget for the search; the rest for the tests and files after it
 CONFIRMED = "screened on the lumped model's change, confirmed with full eddy-current runs"
+SIGMA = "eddy_currents.sigma_MS_m"  # the eddy-current effect's steel σ, as a fit names it
 
 
 @dataclass(frozen=True)
@@ -420,6 +422,11 @@ class _Fitter:
         self._valves: dict[tuple, Valve] = {}
         self._reference: ModelFit | None = None
         self.deadline: float | None = None  # time.monotonic() after which a fit stops (OverBudgetError)
+        forward.interrupt = self._interrupt  # a prediction's eddy-current runs stop at the deadline too
+
+    def _interrupt(self) -> None:
+        if self.over():
+            raise OverBudgetError
 
     def over(self) -> bool:
         """Whether the search's deadline has passed."""
@@ -558,6 +565,52 @@ class _Fitter:
         def cost(u: np.ndarray) -> float:
             return float(np.sum(robust_residuals(whitened(u)) ** 2))
 
+        # the eddy-current σ alone is fitted: every σ it tries is the reduced model's (see Forward.sweeping); not
+        # under a time budget, where the first σ's single direct run is the smaller step to stop after
+        sweeping = eddy and [name for name, _ in params] == [SIGMA] and self.deadline is None
+        self.forward.sweeping = sweeping
+        try:
+            if sweeping and not local:
+                u0 = self._lattice_start(effects, params, box, u0, held_values, cost)
+            return self._solve(whitened, cost, u0, eddy, expensive, local)
+        finally:
+            self.forward.sweeping = False
+
+    def _lattice_start(self, effects, params, box, u0, held_values, cost) -> np.ndarray:
+        """The start of a fit of the eddy-current σ alone: from the reduced model's lattice node nearest `u0`, the
+        node of least misfit found walking downhill (the misfit is monotone on either side of its minimum), each
+        node one solver run per step; the fit then starts among nodes it has, instead of making the four-node
+        stencils of the σ it passes on its way there. `u0` when the valve has no conductor."""
+        sigma0 = box.values(u0)[SIGMA]
+        ratio = self.forward.eddy_scale(self.valve(effects, {**held_values, SIGMA: sigma0})) / sigma0
+        if not (ratio > 0.0 and math.isfinite(ratio)):
+            return u0
+        p = params[0][1]
+
+        def unit(k: int) -> np.ndarray | None:  # node k on the unit box, None beyond the bounds (or within INSIDE)
+            sigma = 10.0 ** (k / NODES_PER_DECADE) / ratio
+            u = box.unit([sigma])
+            return u if p.lower <= sigma <= p.upper and INSIDE <= u[0] <= 1.0 - INSIDE else None
+
+        misfit: dict[int, float] = {}
+
+        def at(k: int) -> float:
+            if k not in misfit:
+                u = unit(k)
+                misfit[k] = math.inf if u is None else cost(u)
+            return misfit[k]
+
+        best = first = round(math.log10(ratio * sigma0) * NODES_PER_DECADE)
+        if not math.isfinite(at(first)):
+            return u0
+        for step in (1, -1):
+            while at(best + step) < at(best):
+                best += step
+            if best != first:
+                break
+        return unit(best)
+
+    def _solve(self, whitened, cost, u0, eddy, expensive, local):
         starts = starts_inside(u0, expensive or local)
         if len(u0) == 1 and not eddy and not local:  # a coarse scan first: one-parameter effects are often far
             # from their initial guess (each eddy-current σ costs solver runs; its misfit is monotone on either side)

@@ -10,15 +10,17 @@ table), so fitting a hydraulic or circuit effect never re-solves the field.
 Eddy-current runs (eddy.py) sample the step on a grid that resolves the
 lumped rise, are kept on disk in the cache folder, and along a family of
 conductivities (every conductor scaled together, or the steel alone) become
-the reduced model in σ from the second conductivity a fit asks for; the runs
-one prediction needs are made on `workers` processes.
+the reduced model in σ from the second conductivity a fit asks for (from the
+first, in a fit of the eddy-current σ alone: `Forward.sweeping`); the runs one
+prediction needs are made on `workers` processes, `workers` at a time, with
+`Forward.interrupt` (a search's deadline) checked between them.
 """
 
 from __future__ import annotations
 
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from functools import singledispatch
 from pathlib import Path
@@ -134,10 +136,19 @@ class Forward:
         self._tables: dict[str, Table] = {}
         self._families: dict[str, SigmaFamily] = {}
         self._grids: dict[tuple, np.ndarray] = {}
+        # set while a fit varies the eddy-current σ alone: its families go reduced from the first scale, since
+        # the fit's next σ would make the lattice runs anyway and a direct run of the first would be thrown away
+        self.sweeping = False
+        self.interrupt: Callable[[], None] | None = None  # called between waves of eddy-current runs; may raise
 
     def valve(self, valve: Valve | dict) -> Valve:
         """`valve`, or a config dict (derived from the base valve) parsed into one."""
         return valve if isinstance(valve, Valve) else build(valve, self.base.source)
+
+    def eddy_scale(self, valve: Valve | dict) -> float:
+        """The scale s (S/m) of `valve` in its family of every conductor scaled together: its largest σ."""
+        valve = self.valve(valve)
+        return max(region_conductivity(valve.design, valve.spec).values(), default=0.0)
 
     def context(self, valve: Valve | dict) -> Context:
         """`valve` (or a config derived from the base valve) with its table (cached by `field_key`)."""
@@ -202,8 +213,10 @@ class Forward:
 
     def _family(self, ctx: Context, voltages: dict[str, float], duration: float) -> tuple[SigmaFamily, float]:
         """(the family that serves `ctx`'s step, its scale s in S/m): of `_families_of`, the first whose
-        reduced model serves s, else the first (a direct run)."""
+        reduced model serves s, else the first (a direct run); while `sweeping`, the first, reduced."""
         options = self._families_of(ctx, voltages, duration)
+        if self.sweeping and options[0][1] > 0.0:
+            options[0][0].reduced = True
         return next(((f, s) for f, s in options if f.eligible(s)), options[0])
 
     def _families_of(self, ctx: Context, voltages: dict[str, float], duration: float) -> list[tuple]:
@@ -254,7 +267,7 @@ class Forward:
         for voltages, duration in steps:
             family, scale = self._family(ctx, dict(voltages), duration)
             jobs.extend((family, label, s) for label, s in family.missing(scale))
-        solve_all(jobs, self.workers)
+        solve_all(jobs, self.workers, self.interrupt)
         for voltages, duration in steps:
             self._share_first(ctx, dict(voltages), duration)
 

@@ -99,6 +99,37 @@ def test_step_grid_resolves_the_rise_and_ends_on_the_duration():
     assert h[0] <= 0.14 / eddy.FIRST_STEP_RATIO
 
 
+def test_a_fit_sweeping_sigma_makes_the_lattice_runs_only(original, tmp_path, monkeypatch):
+    """While `sweeping` (a fit varies σ alone) the first σ is served by the reduced model: the four lattice runs
+    around it and no direct run that the fit's next σ would throw away; otherwise the first σ is one direct run."""
+    monkeypatch.setattr(forward_module, "POSITIVE_POINTS", 4)  # a small table: the run bookkeeping is under test
+    made = []
+
+    def fake(design, spec, voltages, grid, direction, scale, fixed=None):  # a first-order rise, slower with σ
+        made.append(scale)
+        n, coils = len(grid), len(design.geometry.coils)
+        i = 1.0 - np.exp(-grid / (1e-3 * (1.0 + math.log10(scale))))
+        return eddy.EddyRun(grid, np.repeat(i[:, None], coils, axis=1), np.zeros(2), np.zeros((n, 2)),
+                            np.ones(coils))
+
+    monkeypatch.setattr(eddy, "solve_eddy", fake)
+    m = current_step(13.94, 0.5, n=20)
+    direct = Forward(original, [m], tmp_path / "direct", workers=1)
+    direct.predict(eddy_config(original, 2.0))
+    assert len(made) == 1 and not math.isclose(math.log10(made[0]) * eddy.NODES_PER_DECADE,
+                                                     round(math.log10(made[0]) * eddy.NODES_PER_DECADE))
+    made.clear()
+    sweep = Forward(original, [m], tmp_path / "sweep", workers=1)
+    sweep.sweeping = True
+    (first,) = sweep.predict(eddy_config(original, 2.0)).values()
+    family = next(iter(sweep._families.values()))
+    assert family.reduced and family.first is None and len(made) == 4
+    assert sorted(family.nodes) == sorted(round(math.log10(s) * eddy.NODES_PER_DECADE) for s in made)
+    sweep.sweeping = False  # the family stays reduced: a fit's later σ reuse its nodes
+    (again,) = sweep.predict(eddy_config(original, 2.0)).values()
+    assert len(made) == 4 and np.array_equal(first, again)
+
+
 @pytest.mark.slow
 def test_the_eddy_current_step_settles_on_v_over_r_without_overshoot(original, tmp_path):
     """Original valve, 13.94 V: the old 40 geometric steps peaked 5.4 % above V/R (steps of a quarter of the
@@ -161,3 +192,36 @@ def test_scaling_every_conductor_switches_the_dual_valves_eddy_currents_off():
     near = abs(t63_at(scaled) / lumped - 1)
     steel_only = abs(t63_at(eddy_config(design, 0.2, scale_all=False)) / lumped - 1)
     assert near < 0.03 and steel_only > 5 * near, (near, steel_only)
+
+
+
+@pytest.mark.parametrize("target", [31.3, 27.2])
+def test_a_sigma_fit_starts_at_the_lattice_node_of_least_misfit(original, tmp_path, target):
+    """A fit of the eddy-current σ alone starts at the reduced model's lattice node of least misfit, walking
+    downhill (either way) from the node nearest its start, one misfit per node: the nodes it asks for are those
+    from the start to one past the best (a misfit whose minimum lies at node coordinate `target`)."""
+    from mrvalve.reconcile.effects import base_of
+    from mrvalve.reconcile.fit import SIGMA, _Fitter
+    from mrvalve.reconcile.unitbox import UnitBox
+
+    fitter = _Fitter(Forward(original, [current_step(13.94, 0.05, n=20)], tmp_path, workers=1), base_of(original), ())
+    params = fitter.parameters(("eddy_currents",))
+    box = UnitBox(params)
+    ratio = fitter.forward.eddy_scale(fitter.valve(("eddy_currents",), {SIGMA: 3.0})) / 3.0  # s (S/m) per MS/m
+
+    def x(u) -> float:  # node coordinate of a unit-box point
+        return math.log10(ratio * box.value(0, float(u[0]))) * eddy.NODES_PER_DECADE
+
+    asked = []
+
+    def misfit(u) -> float:
+        asked.append(round(x(u), 9))
+        return (x(u) - target) ** 2
+
+    u0 = box.unit([3.0])
+    start = fitter._lattice_start(("eddy_currents",), params, box, u0, {}, misfit)
+    first, best = round(x(u0)), round(target)
+    assert x(start) == pytest.approx(best, abs=1e-9)
+    assert 27 < first < 31  # σ = 3 MS/m lies between the two targets
+    walked = list(range(first, best + 2)) if best > first else [first, first + 1, *range(first - 1, best - 2, -1)]
+    assert asked == walked
