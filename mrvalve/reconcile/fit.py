@@ -553,7 +553,8 @@ class _Fitter:
                 pred = self.predict(effects, values, touched)
             except MrvalveError:
                 return np.full(sizes, FAILED_RESIDUAL)
-            return np.concatenate([(pred[k] - self.data[k]) / self.sigma[k] for k in touched])
+            r = np.concatenate([(pred[k] - self.data[k]) / self.sigma[k] for k in touched])
+            return np.where(np.isfinite(r), r, FAILED_RESIDUAL)  # a prediction the model could not make
 
         return whitened
 

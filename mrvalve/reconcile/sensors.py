@@ -58,8 +58,13 @@ def flow_gain(m: Measurement, prediction: np.ndarray, factor: float) -> np.ndarr
 
 
 def _linear(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
-    """np.interp with straight-line extrapolation from the two end points on either side."""
+    """np.interp with straight-line extrapolation from the two end points on either side; `xp` ascending, repeated
+    points (replicates at one set point) averaged first."""
+    xp, where = np.unique(xp, return_inverse=True)
+    fp = np.bincount(where, weights=fp) / np.bincount(where)
     y = np.interp(x, xp, fp)
+    if len(xp) < 2:
+        return y
     lo, hi = x < xp[0], x > xp[-1]
     y[lo] = fp[0] + (x[lo] - xp[0]) * (fp[1] - fp[0]) / (xp[1] - xp[0])
     y[hi] = fp[-1] + (x[hi] - xp[-1]) * (fp[-1] - fp[-2]) / (xp[-1] - xp[-2])

@@ -31,6 +31,16 @@ def test_a_flow_meter_reading_high_shows_the_curve_at_flow_over_gain():
     assert gain(curve, model, 1.1, 2.0) == pytest.approx(1.1 * model + 2.0)
 
 
+
+def test_a_flow_meter_gain_on_replicated_end_points_stays_finite():
+    """Two readings at each end flow (replicates): the end segments have zero length, which made the
+    extrapolation divide by zero and the fit crash on NaN residuals; replicates are averaged first."""
+    q = np.array([1e-4, 1e-4, 2e-4, 3e-4, 4e-4, 4e-4])
+    curve = FlowCurve("f.csv", q, np.zeros(6), np.zeros((6, 1)), np.arange(6))
+    shown = flow_gain(curve, 3e10 * q + np.array([1.0, -1.0, 0.0, 0.0, 1.0, -1.0]), 1.1)
+    assert np.all(np.isfinite(shown))
+    assert shown == pytest.approx(3e10 * q / 1.1, rel=1e-6)
+
 @pytest.mark.parametrize("effect_id, values, which, kinds, others", [
     ("pressure_sensor_gain", {"gain": 1.06}, ORIGINAL, ("dp_flow",),
      ["yield_stress_scale", "minor_losses", "friction_offset", "flow_meter_gain"]),
