@@ -91,7 +91,7 @@ def with_pairs(fitter: SearchFitter, round_: Round, significance: float, room: i
     singles = {c.id: c for c in round_.candidates}
     floor = -math.inf if best is None else best.delta_bic
     for pair in tried:
-        alone = min(current.bic - singles[m].fit.bic for m in (pair.id, pair.partner))
+        alone = max(current.bic - singles[m].fit.bic for m in (pair.id, pair.partner))  # each needed
         if (pair.ranked and pair.size.practical and pair.delta_bic >= floor + significance
                 and pair.delta_bic >= alone + significance and pair.delta_bic >= significance):
             return replace(round_, chosen=pair.id, partner=pair.partner, pairs=tuple(tried), alternatives=(),
