@@ -27,7 +27,11 @@
    indistinguishable on these data.
 4. This repeats, with the named effects kept in and refitted, for up to
    `max_effects` effects, until no candidate is significant, or until the
-   time budget is spent (the verdict then says it stopped).
+   time budget is spent (the verdict then says it stopped). Each round also
+   screens pairs of cheap candidates jointly, for effects whose changes
+   cancel so neither alone is significant; after the search each named
+   family's form is chosen again and effects the others made unnecessary are
+   dropped (selection.py).
 5. What is left is tested again (verdict.py): the outcome is "explained",
    "partly explained" (systematic regions remain, or a measurement the named
    effects cannot change stays off), "unexplained" (no candidate brings the
@@ -242,7 +246,7 @@ def run_reconcile(design: Design, measurements: Sequence[Measurement], settings:
 def _search(fitter: _Fitter, baseline: ModelFit, settings: Settings, skipped: dict[str, str],
             say: Progress) -> tuple[list[Round], ModelFit, str]:
     """(rounds, the model they end on, why the search stopped early or ""): round after round, every remaining
-    candidate alone and then the promising pairs (pairs.py), naming the best while it is significant."""
+    candidate alone and then the promising pairs (selection.py), naming the best while it is significant."""
     rounds: list[Round] = []
     current, stopped = baseline, ""
     while len(current.effects) < settings.max_effects:

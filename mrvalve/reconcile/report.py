@@ -128,7 +128,7 @@ def summary(rec: Reconciliation) -> dict:
                         "parameters": {k: _num(v) for k, v in c.fit.values.items()
                                        if k.split(".", 1)[0] in (c.id, c.partner)}} for c in r.pairs],
              "chosen": r.chosen, "partner": r.partner,
-             "named": r.chosen is not None and r.chosen in rec.final.effects,
+             "named": any(EFFECTS[e].family_id in rec.named_families() for e in r.named),
              "negligible": list(r.negligible)}
             for r in rec.rounds
         ],

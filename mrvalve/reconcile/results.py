@@ -81,7 +81,7 @@ class Candidate:
     note: str = ""  # why it was skipped
     size: Size | None = None
     off: str = ""  # why it cannot count: stuck at a bound where it changes nothing that matters ("" if not)
-    partner: str = ""  # the effect fitted jointly with this one (pairs.py), "" for a single candidate
+    partner: str = ""  # the effect fitted jointly with this one (selection.py), "" for a single candidate
 
     @property
     def ranked(self) -> bool:
@@ -107,7 +107,7 @@ class Round:
     forms: tuple[tuple[str, float], ...] = ()  # (form id, ΔBIC) of the chosen family's forms, best first
     form_ties: tuple[str, ...] = ()  # other forms of the chosen family these data cannot tell from it
     partner: str | None = None  # named together with `chosen`: a pair neither of which explains the data alone
-    pairs: tuple[Candidate, ...] = ()  # the pairs fitted jointly (pairs.py), best first
+    pairs: tuple[Candidate, ...] = ()  # the pairs fitted jointly (selection.py), best first
 
     @property
     def named(self) -> tuple[str, ...]:
