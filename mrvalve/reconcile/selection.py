@@ -14,11 +14,12 @@ chance with p ≈ 2e-4):
 1. One form per family (the best ranked form, else the library's first) of
    every cheap candidate (no field solutions, no eddy-current runs).
 2. A linear pre-screen: each form's whitened change from the current model
-   (its screened fit, or the middle of its range when that fit switched it
-   off) spans, with another's, a plane; a pair is worth a joint fit when the
-   projection of the residual on that plane beats both projections on one
-   change by PAIR_PRESCREEN in χ². The best MAX_PAIR_FITS pairs, and the best
-   single's best partners, are fitted.
+   (its screened fit, or the largest of its changes at the middle and the
+   quarters of its range when that fit switched it off) spans, with
+   another's, a plane; a pair is worth a joint fit when the projection of the
+   residual on that plane beats both projections on one change by
+   PAIR_PRESCREEN in χ². The best MAX_PAIR_FITS pairs, and the best single's
+   best partners, are fitted.
 3. A pair is named together when it beats each member alone and the best
    single candidate by the significance in BIC, and moves the prediction by a
    practical amount: each is needed, given the other.
@@ -53,6 +54,7 @@ from .results import Candidate, ModelFit, OverBudgetError, Round, Size
 MAX_PAIR_FITS = 4  # pairs fitted jointly per round, by their linear pre-screen score …
 BEST_PARTNERS = 2  # … and the best single candidate's best partners
 PAIR_PRESCREEN = 10.0  # χ² a pair's plane must gain over its better member's line to be fitted
+PROBES = (0.5, 0.25, 0.75)  # where on its fitting range a switched-off candidate's change is probed
 
 
 class SearchFitter(Protocol):
@@ -135,10 +137,17 @@ def _prescreened(fitter: SearchFitter, current: ModelFit, reps: Sequence[Candida
 
 
 def _change(fitter: SearchFitter, current: ModelFit, c: Candidate) -> np.ndarray:
-    """The whitened change of every prediction from `current` that candidate `c` makes: at its screened fit, or
-    at the middle of its range when that fit left it switched off."""
-    effects = current.effects + (c.id,)
-    values = c.fit.values if c.ranked else {**current.values, **fitter.middle(c.id)}
+    """The whitened change of every prediction from `current` that candidate `c` makes: at its screened fit, or,
+    when that fit left it switched off, the largest of its changes at the middle and the quarters of its range
+    (the middle of an offset's range is zero: no change at all)."""
+    if c.ranked:
+        return _moved(fitter, current, c.id, c.fit.values)
+    probes = [_moved(fitter, current, c.id, {**current.values, **_at(c.id, u)}) for u in PROBES]
+    return max(probes, key=lambda d: float(np.sum(d**2)))
+
+
+def _moved(fitter: SearchFitter, current: ModelFit, effect_id: str, values: dict[str, float]) -> np.ndarray:
+    effects = current.effects + (effect_id,)
     touched = set(fitter.touched(effects))
     try:
         moved = fitter.predict(effects, values, sorted(touched))
@@ -148,6 +157,15 @@ def _change(fitter: SearchFitter, current: ModelFit, c: Candidate) -> np.ndarray
     for k, (d, s) in enumerate(zip(current.datasets, fitter.sigma, strict=True)):
         parts.append((moved[k] - d.prediction) / s if k in moved else np.zeros(len(d.prediction)))
     return np.concatenate(parts)
+
+
+def _at(effect_id: str, u: float) -> dict[str, float]:
+    """Every parameter of `effect_id` at the fraction `u` of its fitting range (config units)."""
+    out = {}
+    for p in EFFECTS[effect_id].parameters:
+        lo, hi = p.fit_bounds
+        out[f"{effect_id}.{p.name}"] = p.from_fit(lo + u * (hi - lo))
+    return out
 
 
 def _projected(columns: np.ndarray, residual: np.ndarray) -> float:

@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mrvalve.reconcile.results import Candidate, ModelFit, Round
-from mrvalve.reconcile.selection import _projected, equivalents, pruned, reformed
+from mrvalve.reconcile.results import Candidate, DatasetFit, ModelFit, Round
+from mrvalve.reconcile.selection import _change, _projected, equivalents, pruned, reformed
 
 SIGNIFICANCE = 10.0
 
@@ -95,3 +95,24 @@ def test_the_pre_screen_sees_what_a_pair_explains_and_neither_alone_does():
     assert np.isclose(plane, float(np.sum(residual**2)))
     assert max(_projected(a[:, None], residual), _projected(b[:, None], residual)) < 0.5 * plane
     assert _projected(np.zeros((40, 1)), residual) == 0.0
+
+
+class Offsetting(StandIn):
+    """One measurement of 5 points whose prediction is the offset (bar) of a friction_offset model."""
+
+    sigma = [1.0]
+
+    def touched(self, effects):
+        return [0]
+
+    def predict(self, effects, values, which):
+        return {0: np.full(5, values.get("friction_offset.dp0_bar", 0.0))}
+
+
+def test_a_switched_off_offset_is_probed_off_the_middle_of_its_range():
+    """The middle of an offset's ±20 bar range is zero, which changes nothing; the pre-screen takes the largest
+    change of the middle and the quarters (a miss of the pair minor losses + offset before)."""
+    current = ModelFit((), {}, {}, {}, (DatasetFit("dp.csv", "dp_flow", np.zeros(5), None, ()),), 100.0, 0)
+    off = Candidate("friction_offset", model(("friction_offset",), 103.0), -3.0)  # not ranked
+    change = _change(Offsetting({}), current, off)
+    assert np.allclose(np.abs(change), 10.0)  # a quarter of the range from the middle: ±10 bar
