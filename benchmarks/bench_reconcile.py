@@ -46,10 +46,13 @@ every null campaign (synthetic.NULL_CASES) is run with nothing hidden.
 
 - `--pairs`: two ΔP–flow effects hidden together. Every pair of the five ΔP–flow families' first forms
   (PAIR_EFFECTS), at random plausible strengths, on the original valve's 12-point sweeps at three currents, the
-  full library as candidates. A case is identified when both hidden families are named (or reported
-  indistinguishable) and nothing else. Writes benchmarks/results/reconcile_pairs.json.
+  full library as candidates, on two campaigns (PAIR_CAMPAIGNS): all sweeps in one file, whose σ (1 % of its
+  range) is set by the full-current drop, and the off state in a file of its own (a low-range transducer, σ 1 %
+  of the off-state range). A case is identified when both hidden families are named (or a twin its round
+  reported indistinguishable) and nothing else; the same seed hides the same strengths on both campaigns.
+  Writes benchmarks/results/reconcile_pairs.json.
 
-    python benchmarks/bench_reconcile.py --pairs [--seeds 3] [--noise 0.01] [--jobs 2]
+    python benchmarks/bench_reconcile.py --pairs [--seeds 3] [--noise 0.01] [--jobs 2] [--campaigns one_file]
 
 All print the README tables.
 """
@@ -131,6 +134,8 @@ def main() -> None:
     parser.add_argument("--cases", nargs="+", metavar="TEXT", help="--forms: only cases whose name contains a TEXT")
     parser.add_argument("--coverage", action="store_true", help="the coverage batch of the 95 %% intervals")
     parser.add_argument("--pairs", action="store_true", help="the batch of two ΔP–flow effects hidden together")
+    parser.add_argument("--campaigns", nargs="+", choices=list(PAIR_CAMPAIGNS), default=list(PAIR_CAMPAIGNS),
+                        help="--pairs: the campaigns (default both)")
     args = parser.parse_args()
     if args.tables:
         stored = [r for f in args.tables for r in json.loads(f.read_text())["rows"]]
@@ -370,12 +375,16 @@ def coverage_tables(rows: list[dict]) -> str:
 
 
 # --- the pair batch ------------------------------------------------------------------------------------------
-def pair_case(pair: tuple[str, str], level: float, seed: int) -> dict:
+PAIR_CAMPAIGNS = {"one_file": False, "off_state_apart": True}  # name: the off state in a file of its own
+
+
+def pair_case(pair: tuple[str, str], level: float, seed: int, campaign_name: str = "one_file") -> dict:
     """Two ΔP–flow effects hidden together on the original valve's 12-point sweeps; the result row."""
     design = case_design(HIDDEN_EFFECT_CASES[pair[0]][0])
     rng = np.random.default_rng(7000 + 31 * seed + 7 * PAIR_EFFECTS.index(pair[0]) + PAIR_EFFECTS.index(pair[1]))
     hidden = {e: draw_strength(e, rng) for e in pair}
-    data = synthesise(design, campaign(design, STATIC_KINDS, flows=12), hidden, level, rng, CACHE)
+    sweeps = campaign(design, STATIC_KINDS, flows=12, off_state_file=PAIR_CAMPAIGNS[campaign_name])
+    data = synthesise(design, sweeps, hidden, level, rng, CACHE)
     t0 = time.process_time()
     rec = run_reconcile(design, data, reconcile_settings(design), cache_dir=CACHE)
     seconds = time.process_time() - t0
@@ -387,7 +396,8 @@ def pair_case(pair: tuple[str, str], level: float, seed: int) -> dict:
     practical = any(np.max(np.abs(t.prediction - b.prediction)) >= max(PRACTICAL_NOISE * s,
                                                                        PRACTICAL_SIGNAL * np.ptp(observed(m)))
                     for t, b, s, m in zip(truth.datasets, rec.baseline.datasets, rec.noise, data, strict=True))
-    return {"pair": list(pair), "noise": level, "seed": seed, "hidden": hidden, "named": named,
+    return {"pair": list(pair), "campaign": campaign_name, "noise": level, "seed": seed, "hidden": hidden,
+            "named": named,
             "effects": list(rec.final.effects), "values": rec.final.values, "identified": both,
             "reported": both or sorted(pair) in alike, "equivalents": alike,
             "truth_delta_bic": rec.final.bic - truth.bic, "truth_practical": bool(practical),
@@ -397,7 +407,7 @@ def pair_case(pair: tuple[str, str], level: float, seed: int) -> dict:
 
 def run_pairs(args: argparse.Namespace) -> None:
     pairs = list(itertools.combinations(PAIR_EFFECTS, 2))
-    runs = [(p, n, s) for n in args.noise for p in pairs for s in range(args.seeds)]
+    runs = [(p, n, s, c) for c in args.campaigns for n in args.noise for p in pairs for s in range(args.seeds)]
     pair_case(pairs[0], args.noise[0], 0)  # the tables once, before the workers
     t0 = time.perf_counter()
     rows = Parallel(n_jobs=args.jobs, verbose=5)(delayed(pair_case)(*r) for r in runs)
@@ -408,9 +418,9 @@ def run_pairs(args: argparse.Namespace) -> None:
 
 def pairs_tables(rows: list[dict]) -> str:
     """The README's pair table: per pair and noise, both named, the outcomes and the median CPU time."""
-    lines = ["| hidden pair | noise | both named | named or reported equivalent | missed though the data tell: "
-             f"the truth fits better by ΔBIC > {INDISTINGUISHABLE:g} and matters | outcomes | median gap after (σ) | "
-             "median CPU s |", "|---|---|---:|---:|---:|---|---:|---:|"]
+    lines = ["| campaign | hidden pair | noise | both named | named or reported equivalent | missed though the data "
+             f"tell: the truth fits better by ΔBIC > {INDISTINGUISHABLE:g} and matters | outcomes | median gap after "
+             "(σ) | median CPU s |", "|---|---|---|---:|---:|---:|---|---:|---:|"]
 
     def counts(mine: list[dict]) -> str:
         told = [r for r in mine if not r["reported"] and r["truth_delta_bic"] > INDISTINGUISHABLE
@@ -418,14 +428,18 @@ def pairs_tables(rows: list[dict]) -> str:
         return (f"{sum(r['identified'] for r in mine)}/{len(mine)} | {sum(r['reported'] for r in mine)}/{len(mine)} | "
                 f"{len(told)}")
 
-    for pair, noise in dict.fromkeys((tuple(r["pair"]), r["noise"]) for r in rows):
-        mine = [r for r in rows if (tuple(r["pair"]), r["noise"]) == (pair, noise)]
-        outcomes = ", ".join(f"{o} {sum(r['outcome'] == o for r in mine)}" for o in
-                             dict.fromkeys(r["outcome"] for r in mine))
-        lines.append(f"| {' + '.join(pair)} | {noise * 100:g} % | {counts(mine)} | "
-                     f"{outcomes} | {np.median([r['gap_after'] for r in mine]):.2f} | "
-                     f"{np.median([r['cpu_seconds'] for r in mine]):.0f} |")
-    lines.append(f"| **all** | | {counts(rows)} | | | |")
+    def key(r: dict) -> tuple:
+        return r.get("campaign", "one_file"), tuple(r["pair"]), r["noise"]
+
+    for name in dict.fromkeys(key(r)[0] for r in rows):
+        for _, pair, noise in dict.fromkeys(key(r) for r in rows if key(r)[0] == name):
+            mine = [r for r in rows if key(r) == (name, pair, noise)]
+            outcomes = ", ".join(f"{o} {sum(r['outcome'] == o for r in mine)}" for o in
+                                 dict.fromkeys(r["outcome"] for r in mine))
+            lines.append(f"| {name} | {' + '.join(pair)} | {noise * 100:g} % | {counts(mine)} | "
+                         f"{outcomes} | {np.median([r['gap_after'] for r in mine]):.2f} | "
+                         f"{np.median([r['cpu_seconds'] for r in mine]):.0f} |")
+        lines.append(f"| {name} | **all** | | {counts([r for r in rows if key(r)[0] == name])} | | | |")
     return "\n".join(lines)
 
 

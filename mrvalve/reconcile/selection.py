@@ -13,13 +13,17 @@ chance with p ≈ 2e-4):
 
 1. One form per family (the best ranked form, else the library's first) of
    every cheap candidate (no field solutions, no eddy-current runs).
-2. A linear pre-screen: each form's whitened change from the current model
-   (its screened fit, or the largest of its changes at the middle and the
-   quarters of its range when that fit switched it off) spans, with
-   another's, a plane; a pair is worth a joint fit when the projection of the
-   residual on that plane beats both projections on one change by
-   PAIR_PRESCREEN in χ². The best MAX_PAIR_FITS pairs, and the best single's
-   best partners, are fitted.
+2. A linear pre-screen: each form's whitened changes from the current model,
+   at its screened fit (when that switched it on) and at the middle and the
+   quarters of its range (so a form whose shape moves with its parameters,
+   a shear thinning's onset and index, brings each shape). A pair is worth a
+   joint fit when the residual's best combination of the two forms' changes
+   beats that of either form alone by PAIR_PRESCREEN in χ². The combination's
+   weights lie in [0, 1]: a form reaches no further than its own probes, so
+   two near-parallel changes (a yield-stress scale and a pressure-sensor gain)
+   cannot cancel to a third shape with weights of ±50 that no fit reaches.
+   The best MAX_PAIR_FITS pairs, and the best single's best partners, are
+   fitted.
 3. A pair is named together when it beats each member alone and the best
    single candidate by the significance in BIC, and moves the prediction by a
    practical amount: each is needed, given the other.
@@ -46,9 +50,11 @@ from dataclasses import replace
 from typing import Protocol
 
 import numpy as np
+from scipy.optimize import least_squares
 
 from ..base.errors import MrvalveError
 from .effects import EFFECTS, FAMILIES
+from .noise import HUBER
 from .results import Candidate, ModelFit, OverBudgetError, Round, Size
 
 MAX_PAIR_FITS = 4  # pairs fitted jointly per round, by their linear pre-screen score …
@@ -120,12 +126,12 @@ def _prescreened(fitter: SearchFitter, current: ModelFit, reps: Sequence[Candida
     """The pairs worth a joint fit (see the module text), best score first."""
     residual = np.concatenate([(y - d.prediction) / s for y, d, s in
                                zip(fitter.data, current.datasets, fitter.sigma, strict=True)])
-    change = {c.id: _change(fitter, current, c) for c in reps}
-    gain = {c.id: _projected(change[c.id][:, None], residual) for c in reps}
+    change = {c.id: _changes(fitter, current, c) for c in reps}
+    gain = {c.id: _reached(change[c.id], residual) for c in reps}
     scored = []
     for a, b in itertools.combinations(reps, 2):
-        plane = _projected(np.column_stack([change[a.id], change[b.id]]), residual)
-        score = plane - max(gain[a.id], gain[b.id])
+        joint = _reached(np.column_stack([change[a.id], change[b.id]]), residual)
+        score = joint - max(gain[a.id], gain[b.id])
         if score >= PAIR_PRESCREEN:
             scored.append((score, a, b))
     scored.sort(key=lambda s: -s[0])
@@ -136,14 +142,14 @@ def _prescreened(fitter: SearchFitter, current: ModelFit, reps: Sequence[Candida
     return list(unique.values())
 
 
-def _change(fitter: SearchFitter, current: ModelFit, c: Candidate) -> np.ndarray:
-    """The whitened change of every prediction from `current` that candidate `c` makes: at its screened fit, or,
-    when that fit left it switched off, the largest of its changes at the middle and the quarters of its range
-    (the middle of an offset's range is zero: no change at all)."""
-    if c.ranked:
-        return _moved(fitter, current, c.id, c.fit.values)
+def _changes(fitter: SearchFitter, current: ModelFit, c: Candidate) -> np.ndarray:
+    """The whitened changes of every prediction from `current` that candidate `c` makes, one column each: at its
+    screened fit when that switched it on, and at the middle and the quarters of its range (an offset's middle
+    changes nothing; a shear thinning's change has another shape at each)."""
     probes = [_moved(fitter, current, c.id, {**current.values, **_at(c.id, u)}) for u in PROBES]
-    return max(probes, key=lambda d: float(np.sum(d**2)))
+    if c.ranked:
+        probes.insert(0, _moved(fitter, current, c.id, c.fit.values))
+    return np.column_stack(probes)
 
 
 def _moved(fitter: SearchFitter, current: ModelFit, effect_id: str, values: dict[str, float]) -> np.ndarray:
@@ -168,12 +174,21 @@ def _at(effect_id: str, u: float) -> dict[str, float]:
     return out
 
 
-def _projected(columns: np.ndarray, residual: np.ndarray) -> float:
-    """‖P r‖²: the part of the squared residual that a linear combination of `columns` removes."""
+def _reached(columns: np.ndarray, residual: np.ndarray) -> float:
+    """How much of the residual's misfit (the fit's Huber loss, χ² units) a combination of `columns`, each
+    weighted within [0, 1], removes."""
     if not np.any(columns):
         return 0.0
-    coef, *_ = np.linalg.lstsq(columns, residual, rcond=None)
-    return float(np.sum((columns @ coef) ** 2))
+    start = np.full(columns.shape[1], 0.5)  # convex: any start inside; on a bound the solver hardly leaves it
+    best = least_squares(lambda w: columns @ w - residual, start, jac=lambda w: columns, bounds=(0.0, 1.0),
+                         loss="huber", f_scale=HUBER)
+    return 2.0 * float(_huber_cost(residual) - best.cost)
+
+
+def _huber_cost(r: np.ndarray) -> float:
+    """scipy's `least_squares` cost of residuals `r` under loss "huber" at f_scale HUBER."""
+    a = np.abs(r)
+    return 0.5 * float(np.sum(np.where(a <= HUBER, a**2, 2 * HUBER * a - HUBER**2)))
 
 
 def _joint(fitter: SearchFitter, current: ModelFit, a: Candidate, b: Candidate) -> Candidate | None:

@@ -74,11 +74,12 @@ def draw_strength(effect_id: str, rng: np.random.Generator) -> dict[str, float]:
 
 
 def campaign(design: Design, kinds: Sequence[str] = KINDS, duration: float = 0.5, samples: int = 240,
-             flows: int = 11) -> tuple[Measurement, ...]:
+             flows: int = 11, off_state_file: bool = False) -> tuple[Measurement, ...]:
     """Measurement templates (values zero) for `design`: which points a rig would record.
 
     ΔP–flow at 0.02…0.5 L/s in the off state, each coil alone at half and
-    full operating current, and all coils on; a step of each supplied coil alone (`samples` points over `duration`
+    full operating current, and all coils on (one file, or with `off_state_file` the off state in a file of its
+    own, as read on a low-range transducer); a step of each supplied coil alone (`samples` points over `duration`
     s, denser early); the gap field of each coil alone from 0 to its
     operating current; the pressure build-up after stepping all supplied
     coils at the response flow.
@@ -94,9 +95,12 @@ def campaign(design: Design, kinds: Sequence[str] = KINDS, duration: float = 0.5
         if n > 1:
             states.append(on)
         q = np.linspace(0.02, 0.5, flows) * LPS
-        currents = np.vstack([np.tile(s, (len(q), 1)) for s in states])
-        flow = np.tile(q, len(states))
-        out.append(FlowCurve("dp_flow.csv", flow, np.zeros(len(flow)), currents, _lines(len(flow))))
+        files = {"dp_flow_off.csv": states[:1], "dp_flow.csv": states[1:]} if off_state_file else {
+            "dp_flow.csv": states}
+        for name, sweeps in files.items():
+            currents = np.vstack([np.tile(s, (len(q), 1)) for s in sweeps])
+            flow = np.tile(q, len(sweeps))
+            out.append(FlowCurve(name, flow, np.zeros(len(flow)), currents, _lines(len(flow))))
     if CurrentStep.kind in kinds:
         for name, volts in supplied.items():
             out.append(CurrentStep(f"step_{name}.csv", t, np.zeros(len(t)), name, {name: volts}, _lines(len(t))))

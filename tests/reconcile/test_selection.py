@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from mrvalve.reconcile.results import Candidate, DatasetFit, ModelFit, Round
-from mrvalve.reconcile.selection import _change, _projected, equivalents, pruned, reformed
+from mrvalve.reconcile.selection import _changes, _reached, equivalents, pruned, reformed
 
 SIGNIFICANCE = 10.0
 
@@ -90,11 +90,32 @@ def test_other_explanations_within_the_tie_separation_are_listed_and_nested_ones
 def test_the_pre_screen_sees_what_a_pair_explains_and_neither_alone_does():
     x = np.linspace(0.0, 1.0, 40)
     a, b = x**2, -x  # two changes that cancel in part
-    residual = 3.0 * a + 2.0 * b  # needs both
-    plane = _projected(np.column_stack([a, b]), residual)
-    assert np.isclose(plane, float(np.sum(residual**2)))
-    assert max(_projected(a[:, None], residual), _projected(b[:, None], residual)) < 0.5 * plane
-    assert _projected(np.zeros((40, 1)), residual) == 0.0
+    residual = 0.6 * a + 0.4 * b  # needs both
+    joint = _reached(np.column_stack([a, b]), residual)
+    assert np.isclose(joint, float(np.sum(residual**2)), rtol=1e-6)
+    assert max(_reached(a[:, None], residual), _reached(b[:, None], residual)) < 0.5 * joint
+    assert _reached(np.zeros((40, 1)), residual) == 0.0
+
+
+def test_the_pre_screen_does_not_let_near_parallel_changes_cancel_to_a_third_shape():
+    """A yield-stress scale and a pressure-sensor gain change the on-state alike; unbounded least squares weighs
+    them ±50 and 'explains' a residual of another shape that no fit of the two reaches."""
+    x = np.linspace(0.0, 1.0, 40)
+    a, b = x, 1.02 * x + 0.01 * x**2
+    residual = 0.5 * (x**2 - x)  # the curvature of their difference, 10× their own size
+    coef, *_ = np.linalg.lstsq(np.column_stack([a, b]), residual, rcond=None)
+    unbounded = float(np.sum((np.column_stack([a, b]) @ coef) ** 2))
+    assert unbounded > 0.5 * float(np.sum(residual**2))  # what the pre-screen of the last release saw
+    assert _reached(np.column_stack([a, b]), residual) < 0.05 * unbounded
+
+
+def test_the_pre_screen_weighs_points_as_the_fit_does():
+    """The fit's Huber loss counts a large residual linearly: one outlier of 50 σ is worth 2·2.5·50 − 2.5², not 50²."""
+    residual = np.zeros(30)
+    residual[3] = 50.0
+    spike = np.zeros(30)
+    spike[3] = 50.0
+    assert np.isclose(_reached(spike[:, None], residual), 2 * 2.5 * 50 - 2.5**2, rtol=1e-6)
 
 
 class Offsetting(StandIn):
@@ -110,9 +131,10 @@ class Offsetting(StandIn):
 
 
 def test_a_switched_off_offset_is_probed_off_the_middle_of_its_range():
-    """The middle of an offset's ±20 bar range is zero, which changes nothing; the pre-screen takes the largest
-    change of the middle and the quarters (a miss of the pair minor losses + offset before)."""
+    """The middle of an offset's ±20 bar range is zero, which changes nothing; the pre-screen also takes the
+    changes at the quarters (a miss of the pair minor losses + offset before)."""
     current = ModelFit((), {}, {}, {}, (DatasetFit("dp.csv", "dp_flow", np.zeros(5), None, ()),), 100.0, 0)
     off = Candidate("friction_offset", model(("friction_offset",), 103.0), -3.0)  # not ranked
-    change = _change(Offsetting({}), current, off)
-    assert np.allclose(np.abs(change), 10.0)  # a quarter of the range from the middle: ±10 bar
+    change = _changes(Offsetting({}), current, off)
+    assert change.shape == (5, 3)
+    assert np.allclose(np.sort(change[0]), [-10.0, 0.0, 10.0])  # the middle and a quarter of the range either side
