@@ -125,6 +125,11 @@ class Effect:
         """Whether it changes what the design parser builds (the config is edited and built again)."""
         return self.change is None and self.observe is None
 
+    def at(self, u: float) -> dict[str, float]:
+        """Every parameter at the fraction `u` of its fitting range (config units): 0.5, the middle."""
+        return {f"{self.id}.{p.name}": p.from_fit(p.fit_bounds[0] + u * (p.fit_bounds[1] - p.fit_bounds[0]))
+                for p in self.parameters}
+
     def configured(self, raw: dict, values: Mapping[str, float], base: Base) -> dict:
         """A copy of `raw` (config units) with this effect switched on at `values`, on the valve `base`."""
         return self.apply(copy.deepcopy(raw), values, base)

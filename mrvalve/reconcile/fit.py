@@ -363,7 +363,7 @@ def _try(fitter: _Fitter, current: ModelFit, effect_id: str) -> Candidate | None
         fit = fitter.fit(effects, current.values, held=held, reference=reference)
         off = fitter.stuck(current, fit, effect_id)
         if off and fitter.expensive(effects):  # one start only: screen again from the middle of its range
-            again = fitter.fit(effects, {**current.values, **fitter.middle(effect_id)}, held=held,
+            again = fitter.fit(effects, {**current.values, **EFFECTS[effect_id].at(0.5)}, held=held,
                                reference=reference)
             fit = again if again.bic < fit.bic else fit
             off = fitter.stuck(current, fit, effect_id)
@@ -650,10 +650,6 @@ class _Fitter:
         if not at or self.size(current, fit).sigmas >= PRACTICAL_NOISE:
             return ""
         return f"stuck at the bound of its range ({', '.join(at)}), where it changes nothing that matters"
-
-    def middle(self, effect_id: str) -> dict[str, float]:
-        """The middle of each parameter's fitting range of `effect_id` (config units)."""
-        return {f"{effect_id}.{p.name}": p.from_fit(0.5 * sum(p.fit_bounds)) for p in EFFECTS[effect_id].parameters}
 
     def _eddy(self, effects, touched) -> bool:
         """True when a prediction needs eddy-current runs (a step under the transient response)."""

@@ -77,7 +77,6 @@ class SearchFitter(Protocol):
                 which: Sequence[int]) -> dict[int, np.ndarray]: ...
     def fit(self, effects: tuple[str, ...], start: dict[str, float] | None = None,
             held: frozenset[str] = frozenset(), local: bool = False) -> ModelFit: ...
-    def middle(self, effect_id: str) -> dict[str, float]: ...
     def size(self, current: ModelFit, fit: ModelFit) -> Size: ...
     def separation(self, a: ModelFit, b: ModelFit) -> float: ...
 
@@ -146,7 +145,7 @@ def _changes(fitter: SearchFitter, current: ModelFit, c: Candidate) -> np.ndarra
     """The whitened changes of every prediction from `current` that candidate `c` makes, one column each: at its
     screened fit when that switched it on, and at the middle and the quarters of its range (an offset's middle
     changes nothing; a shear thinning's change has another shape at each)."""
-    probes = [_moved(fitter, current, c.id, {**current.values, **_at(c.id, u)}) for u in PROBES]
+    probes = [_moved(fitter, current, c.id, {**current.values, **EFFECTS[c.id].at(u)}) for u in PROBES]
     if c.ranked:
         probes.insert(0, _moved(fitter, current, c.id, c.fit.values))
     return np.column_stack(probes)
@@ -163,15 +162,6 @@ def _moved(fitter: SearchFitter, current: ModelFit, effect_id: str, values: dict
     for k, (d, s) in enumerate(zip(current.datasets, fitter.sigma, strict=True)):
         parts.append((moved[k] - d.prediction) / s if k in moved else np.zeros(len(d.prediction)))
     return np.concatenate(parts)
-
-
-def _at(effect_id: str, u: float) -> dict[str, float]:
-    """Every parameter of `effect_id` at the fraction `u` of its fitting range (config units)."""
-    out = {}
-    for p in EFFECTS[effect_id].parameters:
-        lo, hi = p.fit_bounds
-        out[f"{effect_id}.{p.name}"] = p.from_fit(lo + u * (hi - lo))
-    return out
 
 
 def _reached(columns: np.ndarray, residual: np.ndarray) -> float:
@@ -201,7 +191,7 @@ def _joint(fitter: SearchFitter, current: ModelFit, a: Candidate, b: Candidate) 
     start = {**current.values}
     for c in (lead, partner):
         start.update({k: v for k, v in c.fit.values.items() if k.startswith(c.id + ".")} if c.ranked
-                     else fitter.middle(c.id))
+                     else EFFECTS[c.id].at(0.5))
     held = frozenset(current.values)
     try:
         fit = fitter.fit(effects, start, held=held)
@@ -281,7 +271,7 @@ def reformed(fitter: SearchFitter, current: ModelFit) -> tuple[ModelFit, tuple[s
                 continue
             start = {k: v for k, v in current.values.items() if not k.startswith(named + ".")}
             try:
-                fit = fitter.fit(effects, {**start, **fitter.middle(form)})
+                fit = fitter.fit(effects, {**start, **EFFECTS[form].at(0.5)})
             except (MrvalveError, OverBudgetError):
                 continue
             best = fit if fit.bic < best.bic else best

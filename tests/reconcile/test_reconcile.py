@@ -108,6 +108,35 @@ def test_two_hidden_effects_are_both_named(pair, which, kinds, cache):
     assert_found(hidden, rec)
 
 
+def test_the_off_state_can_be_recorded_in_a_file_of_its_own():
+    design = case_design(ORIGINAL)
+    together = campaign(design, STATIC, flows=12)
+    apart = campaign(design, STATIC, flows=12, off_state_file=True)
+    assert [m.path for m in together] == ["dp_flow.csv"]
+    off, on = apart
+    assert off.path == "dp_flow_off.csv" and not np.any(off.currents) and len(off.flow) == 12
+    assert np.all(np.any(on.currents, axis=1)) and len(on.flow) == len(together[0].flow) - 12
+
+
+@pytest.mark.slow
+@pytest.mark.campaign
+def test_shear_thinning_and_minor_losses_are_named_together_when_the_off_state_is_read_apart(cache):
+    """The pair whose off-state changes cancel: on 12-point sweeps at 1 % noise with the off state in a file
+    of its own (σ 1 % of its own range), both are named in at least 3 of 4 seeds (the pair batch: 9/10)."""
+    design = case_design(ORIGINAL)
+    pair = ("shear_thinning", "minor_losses")
+    both = 0
+    for seed in range(4):
+        rng = np.random.default_rng(400 + seed)
+        hidden = {e: draw_strength(e, rng) for e in pair}
+        data = synthesise(design, campaign(design, STATIC, flows=12, off_state_file=True), hidden, 0.01, rng, cache)
+        rec = run_reconcile(design, data, reconcile_settings(design), cache_dir=cache)
+        both += {family(e) for e in named(rec)} == set(pair)
+        print(f"seed {seed}: hidden {hidden}; {rec.verdict}")
+    print(f"shear_thinning + minor_losses, off state apart: both named in {both}/4")
+    assert both >= 3
+
+
 @pytest.mark.slow
 @pytest.mark.campaign
 @pytest.mark.parametrize("which, kinds", NULL_CASES)

@@ -25,9 +25,6 @@ class StandIn:
     def expensive(self, effects) -> bool:
         return False
 
-    def middle(self, effect_id: str) -> dict[str, float]:
-        return {}
-
     def fit(self, effects, start=None, held=frozenset(), local=False) -> ModelFit:
         self.fitted.append(tuple(effects))
         return model(effects, self.bic.get(frozenset(effects), 1000.0))
