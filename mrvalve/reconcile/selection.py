@@ -59,8 +59,8 @@ from .results import Candidate, ModelFit, OverBudgetError, Round, Size
 
 MAX_PAIR_FITS = 4  # pairs fitted jointly per round, by their linear pre-screen score …
 BEST_PARTNERS = 2  # … and the best single candidate's best partners
-PAIR_PRESCREEN = 10.0  # χ² a pair's plane must gain over its better member's line to be fitted
-PROBES = (0.5, 0.25, 0.75)  # where on its fitting range a switched-off candidate's change is probed
+PAIR_PRESCREEN = 10.0  # χ² (the fit's Huber loss) a pair's changes together must remove beyond its better member's
+PROBES = (0.5, 0.25, 0.75)  # where on their fitting ranges a candidate's changes are probed
 
 
 class SearchFitter(Protocol):
