@@ -180,15 +180,23 @@ def main() -> None:
 
 
 def tables(rows: list[dict]) -> str:
-    """The README's summary (rates per noise level) and detail (effect × noise) tables."""
+    """The README's summary (rates per noise level) and detail (effect × noise) tables. A cell: ✓ the hidden
+    effect named, ≈ another form of its family, ✗ neither (the named effects in brackets)."""
     noises = sorted({r["noise"] for r in rows})
-    lines = ["| noise σ (of range) | identified | false alarms | median gap after (σ) | mean time per case |",
-             "|---|---:|---:|---:|---:|"]
+    lines = ["| noise σ (of range) | identified | its family named | false alarms | median gap after (σ) | "
+             "mean time per case |", "|---|---:|---:|---:|---:|---:|"]
+
+    def in_family(r: dict) -> bool:  # identified, or as many effects named, of the hidden ones' families
+        kin = {EFFECTS[e].family_id for e in r["named"]}
+        return r["identified"] or (len(r["named"]) == len(r["hidden"]) and
+                                   {EFFECTS[e].family_id for e in r["hidden"]} <= kin)
+
     for n in noises:
         hidden = [r for r in rows if r["noise"] == n and r["hidden"]]
         null = [r for r in rows if r["noise"] == n and not r["hidden"]]
         alarms = sum(1 for r in null if r["named"])
         lines.append(f"| {n * 100:g} % | {sum(r['identified'] for r in hidden)}/{len(hidden)} | "
+                     f"{sum(in_family(r) for r in hidden)}/{len(hidden)} | "
                      f"{alarms}/{len(null)} | {np.median([r['gap_after'] for r in rows if r['noise'] == n]):.2f} | "
                      f"{np.mean([r['seconds'] for r in rows if r['noise'] == n]):.0f} s |")
     lines += ["", "| hidden effect | " + " | ".join(f"{n * 100:g} %" for n in noises) + " |",
@@ -197,7 +205,8 @@ def tables(rows: list[dict]) -> str:
         cells = []
         for n in noises:
             found = [r for r in rows if r["noise"] == n and list(r["hidden"]) == [effect]]
-            cells.append(" ".join("✓" if r["identified"] else f"✗ ({', '.join(r['named']) or 'none'})"
+            cells.append(" ".join("✓" if r["identified"] else
+                                  f"{'≈' if in_family(r) else '✗'} ({', '.join(r['named']) or 'none'})"
                                   for r in found))
         lines.append(f"| {effect} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
