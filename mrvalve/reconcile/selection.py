@@ -55,6 +55,7 @@ from scipy.optimize import least_squares
 from ..base.errors import MrvalveError
 from .effects import EFFECTS, FAMILIES
 from .noise import HUBER
+from .residuals import robust_residuals
 from .results import Candidate, ModelFit, OverBudgetError, Round, Size
 
 MAX_PAIR_FITS = 4  # pairs fitted jointly per round, by their linear pre-screen score …
@@ -172,13 +173,7 @@ def _reached(columns: np.ndarray, residual: np.ndarray) -> float:
     start = np.full(columns.shape[1], 0.5)  # convex: any start inside; on a bound the solver hardly leaves it
     best = least_squares(lambda w: columns @ w - residual, start, jac=lambda w: columns, bounds=(0.0, 1.0),
                          loss="huber", f_scale=HUBER)
-    return 2.0 * float(_huber_cost(residual) - best.cost)
-
-
-def _huber_cost(r: np.ndarray) -> float:
-    """scipy's `least_squares` cost of residuals `r` under loss "huber" at f_scale HUBER."""
-    a = np.abs(r)
-    return 0.5 * float(np.sum(np.where(a <= HUBER, a**2, 2 * HUBER * a - HUBER**2)))
+    return float(np.sum(robust_residuals(residual) ** 2)) - 2.0 * float(best.cost)  # both: twice the loss
 
 
 def _joint(fitter: SearchFitter, current: ModelFit, a: Candidate, b: Candidate) -> Candidate | None:
